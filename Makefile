@@ -1,0 +1,33 @@
+# The two quick-start commands: `make run` and `make test`. Both create .venv at the repo root when
+# it is missing and install every distribution of this repo with pinned third-party versions.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+DISTS := kernels core cli $(sort $(wildcard plugins/*))
+PYPROJECTS := $(foreach d,$(DISTS),$(d)/pyproject.toml)
+
+.PHONY: run test install bench calibrate clean
+
+install: $(STAMP)
+
+$(STAMP): requirements.lock $(PYPROJECTS)
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach d,$(DISTS),-e $(d))
+	touch $(STAMP)
+
+run: $(STAMP)
+	$(VENV)/bin/explore run
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+calibrate: $(STAMP)
+	$(PY) benchmarks/calibrate.py
+
+bench: $(STAMP)
+	$(PY) benchmarks/kernels.py
+
+clean:
+	rm -rf $(VENV)

@@ -1,0 +1,177 @@
+"""``explore``: thin typer commands over the mazex library.
+
+Every command validates its input, delegates to one library call and prints the result. Bad input
+is one line on stderr and exit code 2; a plugin that raises is one line and exit code 1.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from typing import Annotated, Optional
+
+import typer
+from typer.core import TyperGroup
+
+from mazex.core import ExperimentConfig, ExploreError, ModelOptions, PluginError
+from mazex.core.experiment import default_selector, run_batch
+from mazex.core.plugins import default_registry
+
+
+def _fail(message: str, code: int) -> None:
+    one_line = " ".join(str(message).split())
+    typer.echo(f"error: {one_line}", err=True)
+    sys.exit(code)
+
+
+class OneLineErrors(TyperGroup):
+    """Report usage errors as one line (``error: ...``) with exit code 2, never a traceback."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            return super().main(args=args, prog_name=prog_name, complete_var=complete_var,
+                                standalone_mode=False, **extra)
+        except typer.Exit as exc:
+            sys.exit(exc.exit_code)
+        except typer.Abort:
+            _fail("aborted", 1)
+        except typer.TyperException as exc:  # usage errors, bad option values
+            message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
+            _fail(message, getattr(exc, "exit_code", 2) or 2)
+        except PluginError as exc:
+            _fail(str(exc), 1)
+        except ExploreError as exc:
+            _fail(str(exc), 2)
+
+
+app = typer.Typer(cls=OneLineErrors, add_completion=False,
+                  pretty_exceptions_enable=False, rich_markup_mode=None,
+                  help="Distributed multi-agent maze exploration: runs, plugins.")
+
+
+def _plugin_name(kind: str):
+    def check(value: Optional[str]) -> Optional[str]:
+        if value is None:
+            return value
+        registry = default_registry()
+        try:
+            registry.get(kind, value)
+        except ExploreError as exc:
+            raise typer.BadParameter(str(exc)) from None
+        return value
+
+    return check
+
+
+def parse_params(items: list[str] | None) -> dict[str, str]:
+    """``["lambda=0.3", ...]`` -> ``{"lambda": "0.3"}``; a malformed item is an error."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ExploreError(f"--param needs NAME=VALUE, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _fmt(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+SUMMARY_KEYS = (
+    "rounds", "exploration_cost", "exploration_efficiency", "map_quality", "comm_cost_bits",
+    "compute_seconds", "exploration_time", "completed", "rounds_to_90", "rounds_to_99",
+    "agent_distance", "overlap",
+)
+
+
+def summary(row: dict) -> str:
+    """The readable summary ``explore run`` prints."""
+    params = ", ".join(f"{k}={_fmt(v)}" for k, v in row["params"].items())
+    head = (f"{row['selector']}{' (' + params + ')' if params else ''} | partitioner {row['partitioner']}"
+            f" | comm {row['comm']} | {row['agents']} agents | {row['rows']}x{row['cols']} maze,"
+            f" obstacle_prob {row['obstacle_prob']} | seed {row['seed']}")
+    lines = [head]
+    width = max(len(k) for k in SUMMARY_KEYS)
+    for key in SUMMARY_KEYS:
+        lines.append(f"  {key:<{width}}  {_fmt(row[key])}")
+    return "\n".join(lines)
+
+
+@app.command()
+def run(
+    selector: Annotated[Optional[str], typer.Option(help="goal selector (default: cu-lvp, or nf without it)",
+                                                    callback=_plugin_name("selector"))] = None,
+    partitioner: Annotated[str, typer.Option(help="partitioner", callback=_plugin_name("partitioner"))] = "voronoi",
+    comm: Annotated[str, typer.Option(help="communication model", callback=_plugin_name("comm"))] = "broadcast",
+    agents: Annotated[int, typer.Option(help="number of agents")] = 4,
+    size: Annotated[int, typer.Option(help="maze size (grid 2*(size//2)+1 square)")] = 30,
+    obstacle_prob: Annotated[float, typer.Option(help="obstacle probability in [0, 1]")] = 0.85,
+    seed: Annotated[int, typer.Option(help="seed of the maze and starts")] = 0,
+    view_range: Annotated[int, typer.Option(help="sensor range R")] = 2,
+    param: Annotated[Optional[list[str]], typer.Option(help="selector parameter NAME=VALUE (repeatable)")] = None,
+    revisit_limit: Annotated[int, typer.Option(help="anti-revisit threshold; -1 switches it off")] = 4,
+    round_cap: Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")] = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="print exactly one JSON object")] = False,
+) -> None:
+    """Run one exploration and print its metrics."""
+    if agents < 1:
+        raise ExploreError(f"agents must be at least 1, got {agents}")
+    if size < 5:
+        raise ExploreError(f"size must be at least 5, got {size}")
+    if not (0.0 <= obstacle_prob <= 1.0) or math.isnan(obstacle_prob):
+        raise ExploreError(f"obstacle probability must be in [0, 1], got {obstacle_prob}")
+    if view_range < 1:
+        raise ExploreError(f"view range must be at least 1, got {view_range}")
+    if round_cap < 0:
+        raise ExploreError(f"round cap must be at least 0, got {round_cap}")
+    config = ExperimentConfig(
+        selector=selector or default_selector(), partitioner=partitioner, comm=comm, agents=agents,
+        size=size, obstacle_prob=obstacle_prob, selector_params=parse_params(param),
+        options=ModelOptions(view_range=view_range,
+                             revisit_limit=None if revisit_limit < 0 else revisit_limit,
+                             round_cap=round_cap or None),
+    )
+    row = run_batch(config, [seed])[0]
+    if as_json:
+        typer.echo(json.dumps(row))
+    else:
+        typer.echo(summary(row))
+
+
+@app.command()
+def plugins(as_json: Annotated[bool, typer.Option("--json", help="print JSON")] = False) -> None:
+    """List every discovered plugin with its kind, name, distribution, version and parameters."""
+    registry = default_registry()
+    rows = []
+    for kind in ("partitioner", "selector", "comm"):
+        for name in registry.names(kind):
+            entry = registry.get(kind, name)
+            rows.append({
+                "kind": kind, "name": name, "aliases": list(entry.cls.aliases),
+                "distribution": entry.distribution, "version": entry.version,
+                "params": {p.name: p.default for p in entry.cls.params_spec},
+                "summary": entry.cls.summary,
+            })
+    if as_json:
+        typer.echo(json.dumps(rows))
+        return
+    for r in rows:
+        alias = f" (alias {', '.join(r['aliases'])})" if r["aliases"] else ""
+        params = " ".join(f"{k}={_fmt(v)}" for k, v in r["params"].items())
+        typer.echo(f"{r['kind']:<12} {r['name']}{alias}  [{r['distribution']} {r['version']}]"
+                   f"{'  params: ' + params if params else ''}")
+        if r["summary"]:
+            typer.echo(f"{'':<12} {r['summary']}")
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,348 @@
+"""The plugin API: what a Partitioner, a GoalSelector and a CommModel implement.
+
+A plugin is a class with a ``name`` (and optional ``aliases``), a tuple of :class:`Param`
+declarations and the methods of its kind. The core instantiates it with validated parameter values
+(``plugin.params`` holds them) once per batch, and calls its methods with the whole batch: every
+array has a leading run axis ``B``. Shapes use ``A`` for agents and ``H`` x ``W`` for the grid.
+
+Cell values in known maps: -1 unknown, 0 free, 1 wall, 2 an agent stands here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar
+
+import numpy as np
+
+from mazex.core.errors import ExploreError
+
+UNKNOWN, FREE, WALL, AGENT = -1, 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Param:
+    """A plugin parameter.
+
+    :param name: the name used on the command line (``--param name=value``).
+    :param default: the paper's value.
+    :param type: ``float``, ``int`` or ``bool``.
+    :param help: one line for ``explore plugins``.
+    :param check: optional predicate a value must satisfy, with ``check_doc`` saying what it means.
+    """
+
+    name: str
+    default: Any
+    type: type = float
+    help: str = ""
+    check: Callable[[Any], bool] | None = None
+    check_doc: str = ""
+
+    def parse(self, raw: Any) -> Any:
+        """Turn a raw value (a string from the CLI or a Python value) into a checked value."""
+        try:
+            if self.type is bool:
+                if isinstance(raw, bool):
+                    value = raw
+                elif str(raw).strip().lower() in ("1", "true", "yes", "on"):
+                    value = True
+                elif str(raw).strip().lower() in ("0", "false", "no", "off"):
+                    value = False
+                else:
+                    raise ValueError
+            elif self.type is int:
+                if isinstance(raw, float) and not raw.is_integer():
+                    raise ValueError
+                value = int(str(raw).strip()) if isinstance(raw, str) else int(raw)
+            else:
+                value = float(raw)
+                if not math.isfinite(value):
+                    raise ValueError
+        except (TypeError, ValueError):
+            raise ExploreError(
+                f"parameter '{self.name}' needs a {self.type.__name__} value, got {raw!r}"
+            ) from None
+        if self.check is not None and not self.check(value):
+            raise ExploreError(f"parameter '{self.name}' must be {self.check_doc}, got {value!r}")
+        return value
+
+
+class Plugin:
+    """Base of every plugin kind: a name, aliases, parameters."""
+
+    kind: ClassVar[str] = ""
+    name: ClassVar[str] = ""
+    aliases: ClassVar[tuple[str, ...]] = ()
+    summary: ClassVar[str] = ""
+    params_spec: ClassVar[tuple[Param, ...]] = ()
+
+    def __init__(self, **params: Any) -> None:
+        self.params = self.resolve_params(params)
+
+    @classmethod
+    def resolve_params(cls, given: dict[str, Any]) -> dict[str, Any]:
+        """Defaults overlaid with ``given`` (raw strings allowed); unknown names are an error."""
+        spec = {p.name: p for p in cls.params_spec}
+        unknown = sorted(set(given) - set(spec))
+        if unknown:
+            valid = ", ".join(spec) if spec else "none"
+            raise ExploreError(
+                f"{cls.kind} '{cls.name}' has no parameter '{unknown[0]}' (valid: {valid})"
+            )
+        out = {p.name: p.default for p in cls.params_spec}
+        for key, raw in given.items():
+            out[key] = spec[key].parse(raw)
+        return out
+
+
+# --------------------------------------------------------------------------- contexts
+
+
+@dataclass
+class GoalContext:
+    """What a goal selector sees when one agent slot needs goals across the batch.
+
+    :param agent: index of the agent choosing.
+    :param need: ``(B,)`` bool, runs where this agent needs a new goal now; other rows are ignored.
+    :param known: ``(B, H, W)`` int8, the agent's known map (already merged with its group's).
+    :param region: ``(B, H, W)`` bool, the agent's region.
+    :param pos: ``(B, A, 2)`` int32, every agent's cell.
+    :param group: ``(B, A)`` int, how often each agent appears in the group list (the agent itself
+        twice, agents out of range 0); SPEC section 5.
+    :param dist: ``(B, H, W)`` int32, BFS path lengths from the agent on its known map (unknown
+        free, walls and agent cells blocked), -1 where unreachable.
+    :param candidates: ``(B, H, W)`` bool, unknown cells of the region that are reachable and not
+        excluded by the distinct-goals rule.
+    :param view_range: the sensor range ``R``.
+    :param kernels: the batched helpers of :class:`Kernels`.
+    """
+
+    agent: int
+    need: np.ndarray
+    known: np.ndarray
+    region: np.ndarray
+    pos: np.ndarray
+    group: np.ndarray
+    dist: np.ndarray
+    candidates: np.ndarray
+    view_range: int
+    kernels: "Kernels"
+
+
+@dataclass
+class MoveContext:
+    """What a move selector (one that picks the next cell itself, like HEDAC) sees each step.
+
+    :param agent: index of the agent stepping.
+    :param need: ``(B,)`` bool, runs where the agent steps now.
+    :param known: ``(B, H, W)`` int8, the agent's known map.
+    :param region: ``(B, H, W)`` bool, the agent's region.
+    :param pos: ``(B, A, 2)`` int32, every agent's cell.
+    :param blocked: ``(B, H, W)`` bool, cells the anti-revisit rule forbids this step.
+    :param view_range: the sensor range ``R``.
+    :param kernels: the batched helpers of :class:`Kernels`.
+    """
+
+    agent: int
+    need: np.ndarray
+    known: np.ndarray
+    region: np.ndarray
+    pos: np.ndarray
+    blocked: np.ndarray
+    view_range: int
+    kernels: "Kernels"
+
+
+class Kernels:
+    """Batched helpers the core lends to plugins (all take and return numpy arrays)."""
+
+    @staticmethod
+    def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """``(N, H, W)`` BFS distances from ``sources`` ``(N, 2)``; see :func:`mazex.kernels.bfs`."""
+        from mazex.kernels import bfs
+
+        return bfs(passable, sources)
+
+    @staticmethod
+    def trace_sums(dist, targets, values):
+        """Sums of ``values`` along traced-back paths; see :func:`mazex.kernels.trace_sums`."""
+        from mazex.kernels import trace_sums
+
+        return trace_sums(dist, targets, values)
+
+    @staticmethod
+    def trace_path(dist, targets):
+        """Path mask and first step to one target per grid; see :func:`mazex.kernels.trace_path`."""
+        from mazex.kernels import trace_path
+
+        return trace_path(dist, targets)
+
+    @staticmethod
+    def heat_field(masked, source, alpha, iterations, active=None):
+        """HEDAC heat field; see :func:`mazex.kernels.heat_field`."""
+        from mazex.kernels import heat_field
+
+        return heat_field(masked, source, alpha, iterations, active)
+
+    @staticmethod
+    def planning_passable(known: np.ndarray) -> np.ndarray:
+        """Cells a path may use on a known map: unknown and free (walls and agent cells block)."""
+        return (known != WALL) & (known != AGENT)
+
+    @staticmethod
+    def unex(known: np.ndarray, view_range: int) -> np.ndarray:
+        """``(B, H, W)`` count of unknown cells on the 8 sensor rays of length ``view_range`` from
+        each cell; a ray stops at a known wall or agent cell and at the grid edge."""
+        return unex(known, view_range)
+
+
+# --------------------------------------------------------------------------- plugin kinds
+
+
+class GoalSelector(Plugin):
+    """Chooses goals (``mode = "goal"``) or next cells (``mode = "move"``) for the batch.
+
+    Behaviour flags a selector may set (SPEC section 5):
+
+    - ``reselect_every_round``: re-select for every group member not yet served this round, even if
+      its goal is still unknown (cu-bso).
+    - ``distinct_goals``: apply the distinct-goals rule (cu-lvp); a parameter may override it.
+    - ``region_union``: keep old regions on reassignment (hedac).
+    - ``idle_round_limit``: ``None`` ends a run after the first round in which no agent moved; an
+      integer ``k`` ends it at the ``k``-th such round in total (hedac: 10).
+    """
+
+    kind: ClassVar[str] = "selector"
+    mode: ClassVar[str] = "goal"
+    reselect_every_round: ClassVar[bool] = False
+    distinct_goals: ClassVar[bool] = False
+    region_union: ClassVar[bool] = False
+    idle_round_limit: ClassVar[int | None] = None
+
+    def select(self, ctx: GoalContext) -> np.ndarray:
+        """Return ``(B, 2)`` goal cells for the rows where ``ctx.need``; the agent's own cell means
+        "no goal" (it waits)."""
+        raise NotImplementedError
+
+    def next_cells(self, ctx: MoveContext) -> np.ndarray:
+        """Move selectors: return ``(B, 2)`` next cells (a 4-neighbour or the agent's own cell)."""
+        raise NotImplementedError
+
+
+class Partitioner(Plugin):
+    """Splits the grid into one region per agent and lets regions grow (SPEC section 6)."""
+
+    kind: ClassVar[str] = "partitioner"
+
+    def initial(self, interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """Return ``(B, H, W)`` int starting owner of each cell (``-1`` for none).
+
+        :param interior: ``(H, W)`` bool, cells inside the border ring.
+        :param starts: ``(B, A, 2)`` start cells.
+        :returns: owner labels, also the fallback labels of region reassignment.
+        """
+        raise NotImplementedError
+
+    def initial_regions(self, owner: np.ndarray, agents: int) -> np.ndarray:
+        """``(B, A, H, W)`` bool first regions; by default agent ``a`` holds ``owner == a``."""
+        return owner[:, None] == np.arange(agents, dtype=owner.dtype)[None, :, None, None]
+
+    def merge(self, region: np.ndarray, in_range: np.ndarray, active: np.ndarray) -> None:
+        """Grow regions in place after a round.
+
+        :param region: ``(B, A, H, W)`` bool regions, updated in place.
+        :param in_range: ``(B, A, A)`` bool, which agents can talk.
+        :param active: ``(B,)`` bool, runs still going.
+        """
+
+
+class CommModel(Plugin):
+    """Decides who talks to whom, moves map knowledge and counts its cost (SPEC section 4.5)."""
+
+    kind: ClassVar[str] = "comm"
+
+    def setup(self, rows: int, cols: int) -> None:
+        """Called once per batch with the grid size, before any other method."""
+        self.rows, self.cols = rows, cols
+
+    def in_range(self, pos: np.ndarray) -> np.ndarray:
+        """``(B, A, A)`` bool: agents ``a`` and ``b`` can communicate (the diagonal is True)."""
+        raise NotImplementedError
+
+    def exchange(self, known: np.ndarray, pos: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """Exchange maps in place on ``known`` ``(B, A, H, W)``; return ``(B,)`` bits spent."""
+        raise NotImplementedError
+
+
+# --------------------------------------------------------------------------- shared helpers
+
+RAYS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def _shift(a: np.ndarray, dr: int, dc: int, fill) -> np.ndarray:
+    """``out[..., r, c] = a[..., r + dr, c + dc]`` (``fill`` outside the grid)."""
+    h, w = a.shape[-2:]
+    out = np.full_like(a, fill)
+    rs = slice(max(0, -dr), h - max(0, dr))
+    cs = slice(max(0, -dc), w - max(0, dc))
+    rs_src = slice(max(0, dr), h - max(0, -dr))
+    cs_src = slice(max(0, dc), w - max(0, -dc))
+    if rs.start < rs.stop and cs.start < cs.stop:
+        out[..., rs, cs] = a[..., rs_src, cs_src]
+    return out
+
+
+def unex(known: np.ndarray, view_range: int) -> np.ndarray:
+    """Unknown cells on the 8 rays of length ``view_range`` from every cell (the cell itself is
+    not counted); a ray stops at a known wall, a known agent cell or the grid edge."""
+    count = np.zeros(known.shape, dtype=np.int32)
+    for dr, dc in RAYS:
+        alive = np.ones(known.shape, dtype=bool)
+        for k in range(1, view_range + 1):
+            v = _shift(known, k * dr, k * dc, WALL)
+            count += alive & (v == UNKNOWN)
+            alive &= (v != WALL) & (v != AGENT)
+    return count
+
+
+def first_rowmajor(mask: np.ndarray) -> np.ndarray:
+    """``(B, 2)`` first True cell in row-major order per run (``-1`` rows where none)."""
+    b, h, w = mask.shape
+    flat = mask.reshape(b, -1)
+    idx = flat.argmax(axis=1)
+    has = flat[np.arange(b), idx]
+    out = np.stack([idx // w, idx % w], axis=1).astype(np.int32)
+    out[~has] = -1
+    return out
+
+
+def argbest_rowmajor(score: np.ndarray, mask: np.ndarray, maximise: bool = True) -> np.ndarray:
+    """``(B, 2)`` cell with the best ``score`` among ``mask`` per run, first row-major on ties."""
+    best = np.where(mask, score, -np.inf if maximise else np.inf)
+    if maximise:
+        target = best.reshape(best.shape[0], -1).max(axis=1)
+    else:
+        target = best.reshape(best.shape[0], -1).min(axis=1)
+    hit = mask & (best == target[:, None, None])
+    return first_rowmajor(hit)
+
+
+def nearest_candidates(ctx: GoalContext) -> np.ndarray:
+    """``(B, H, W)`` bool: the candidates at the smallest path length, per run."""
+    d = np.where(ctx.candidates, ctx.dist, np.iinfo(np.int32).max)
+    dmin = d.reshape(d.shape[0], -1).min(axis=1)
+    return ctx.candidates & (d == dmin[:, None, None])
+
+
+def own_cells(pos: np.ndarray, agent: int) -> np.ndarray:
+    """``(B, 2)`` the agent's own cell (the "no goal" answer)."""
+    return pos[:, agent].astype(np.int32).copy()
+
+
+def with_fallback(goals: np.ndarray, pos: np.ndarray, agent: int) -> np.ndarray:
+    """Replace ``-1`` rows (no candidate) with the agent's own cell."""
+    out = goals.copy()
+    none = out[:, 0] < 0
+    out[none] = pos[none, agent]
+    return out

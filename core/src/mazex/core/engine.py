@@ -1,0 +1,379 @@
+"""The batched exploration engine (SPEC sections 4-7).
+
+Runs that share a configuration advance together: every array in :class:`State` has a leading run
+axis ``B``, each agent step is a handful of numpy operations and kernel launches over the whole
+batch, and a single run is a batch of one. No operation mixes runs, so a run's result does not
+depend on the batch it ran in.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mazex.core import regions as reg_mod
+from mazex.core.api import (
+    AGENT,
+    FREE,
+    UNKNOWN,
+    WALL,
+    CommModel,
+    GoalContext,
+    GoalSelector,
+    Kernels,
+    MoveContext,
+    Partitioner,
+    first_rowmajor,
+)
+from mazex.core.errors import PluginError
+from mazex.core.sensing import sense
+
+_BIG = np.iinfo(np.int32).max
+_NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Named quirks of the reference model; defaults are the SPEC's values.
+
+    :param view_range: sensor range ``R`` (SPEC 3).
+    :param revisit_limit: anti-revisit threshold (SPEC 4.1); ``None`` switches the rule off.
+    :param round_cap: rounds before a run is stopped as incomplete; ``None`` is ``10*rows*cols``.
+    :param stop_when_idle: end frontier runs after a round in which no agent moved (SPEC 4).
+    """
+
+    view_range: int = 2
+    revisit_limit: int | None = 4
+    round_cap: int | None = None
+    stop_when_idle: bool = True
+
+
+@dataclass
+class State:
+    """The batch's changing state. ``B`` runs, ``A`` agents, ``H`` x ``W`` grid."""
+
+    truth: np.ndarray        # (B, H, W) int8   0 free, 1 wall
+    known: np.ndarray        # (B, A, H, W) int8 -1 unknown, 0 free, 1 wall, 2 agent
+    central: np.ndarray      # (B, H, W) int8   union of everything pushed
+    pos: np.ndarray          # (B, A, 2) int32
+    goal: np.ndarray         # (B, A, 2) int32
+    region: np.ndarray       # (B, A, H, W) bool
+    owner: np.ndarray        # (B, H, W) int16 starting owner (-1 none)
+    steps_off: np.ndarray    # (B, A, H, W) int32 times the agent stepped off each cell
+    moves: np.ndarray        # (B, A) int64 moves per agent
+    comm_bits: np.ndarray    # (B,) int64
+    rounds: np.ndarray       # (B,) int32
+    idle_rounds: np.ndarray  # (B,) int32 rounds in which no agent moved
+    active: np.ndarray       # (B,) bool still running
+    completed: np.ndarray    # (B,) bool central map fully known
+    coverage: list = field(default_factory=list)  # per round: (B,) float (nan once finished)
+    step_seconds: np.ndarray | None = None  # (B,) time attributed to agent steps
+    total_seconds: np.ndarray | None = None  # (B,) time attributed to the run
+
+
+class Engine:
+    """One batch of runs with one configuration; call :meth:`run`."""
+
+    def __init__(self, truth: np.ndarray, starts: np.ndarray, selector: GoalSelector,
+                 partitioner: Partitioner, comm: CommModel, options: ModelOptions = ModelOptions(),
+                 profile: bool = False):
+        truth = np.ascontiguousarray(truth, dtype=np.int8)
+        starts = np.ascontiguousarray(starts, dtype=np.int32)
+        self.B, self.H, self.W = truth.shape
+        self.A = starts.shape[1]
+        self.selector, self.partitioner, self.comm = selector, partitioner, comm
+        self.options = options
+        self.R = options.view_range
+        self.round_cap = options.round_cap or 10 * self.H * self.W
+        self.kernels = Kernels()
+        self.profile = defaultdict(float) if profile else None
+        self.interior = np.zeros((self.H, self.W), dtype=bool)
+        self.interior[1:-1, 1:-1] = True
+        self.comm.setup(self.H, self.W)
+        B, A, H, W = self.B, self.A, self.H, self.W
+        known = np.full((B, A, H, W), UNKNOWN, dtype=np.int8)
+        known[:, :, ~self.interior] = WALL
+        central = np.full((B, H, W), UNKNOWN, dtype=np.int8)
+        central[:, ~self.interior] = WALL
+        owner = self._call(self.partitioner.initial, self.interior, starts.copy())
+        owner = np.asarray(owner, dtype=np.int16)
+        region = np.ascontiguousarray(self._call(self.partitioner.initial_regions, owner, A), dtype=bool)
+        if region.shape != (B, A, H, W):
+            raise PluginError(f"partitioner '{self.partitioner.name}' returned regions of shape "
+                              f"{region.shape}, expected {(B, A, H, W)}")
+        self.s = State(
+            truth=truth, known=known, central=central, pos=starts.copy(), goal=starts.copy(),
+            region=region, owner=owner,
+            steps_off=np.zeros((B, A, H, W), dtype=np.int32),
+            moves=np.zeros((B, A), dtype=np.int64), comm_bits=np.zeros(B, dtype=np.int64),
+            rounds=np.zeros(B, dtype=np.int32), idle_rounds=np.zeros(B, dtype=np.int32),
+            active=np.ones(B, dtype=bool), completed=np.zeros(B, dtype=bool),
+            step_seconds=np.zeros(B), total_seconds=np.zeros(B),
+        )
+        self._rows = np.arange(B)
+
+    # ------------------------------------------------------------------ helpers
+    def _call(self, fn, *args):
+        try:
+            return fn(*args)
+        except Exception as exc:
+            owner = getattr(fn, "__self__", None)
+            label = f"{owner.kind} '{owner.name}'" if owner is not None else fn.__name__
+            raise PluginError(f"{label} raised {type(exc).__name__}: {exc}") from exc
+
+    def _tick(self, phase: str, t0: float) -> float:
+        t1 = time.perf_counter()
+        if self.profile is not None:
+            self.profile[phase] += t1 - t0
+        return t1
+
+    def _push(self, i: int, active: np.ndarray) -> None:
+        s = self.s
+        k = s.known[:, i]
+        take = (s.central == UNKNOWN) & (k != UNKNOWN) & active[:, None, None]
+        s.central[take] = np.where(k[take] == AGENT, FREE, k[take])
+
+    def _exchange(self, active: np.ndarray) -> None:
+        bits = self._call(self.comm.exchange, self.s.known, self.s.pos, active)
+        self.s.comm_bits += np.where(active, np.asarray(bits, dtype=np.int64), 0)
+
+    def _dist_from(self, i: int, rows: np.ndarray, extra_block: np.ndarray | None = None) -> np.ndarray:
+        """BFS from agent ``i`` on its known map for the runs in ``rows`` (others all -1)."""
+        s = self.s
+        passable = (s.known[:, i] != WALL) & (s.known[:, i] != AGENT)
+        if extra_block is not None:
+            passable &= ~extra_block
+        src = np.where(rows[:, None], s.pos[:, i], -1)
+        return self.kernels.bfs(passable, src)
+
+    def _coverage(self) -> np.ndarray:
+        inner = self.s.central[:, 1:-1, 1:-1]
+        return (inner != UNKNOWN).reshape(self.B, -1).mean(axis=1)
+
+    # ------------------------------------------------------------------ phases
+    def start(self) -> None:
+        """First sensing, region merging and communication, region reassignment, then every agent
+        picks a goal once (SPEC 5; the reference's order)."""
+        s = self.s
+        t = time.perf_counter()
+        for i in range(self.A):
+            sense(s.known[:, i], s.truth, s.pos[:, i], self.R, s.active)
+        t = self._tick("sensing", t)
+        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
+        self._call(self.partitioner.merge, s.region, inr, s.active)
+        t = self._tick("regions", t)
+        self._exchange(s.active)
+        for i in range(self.A):
+            self._push(i, s.active)
+        t = self._tick("communication", t)
+        self._reassign(s.active)
+        t = self._tick("regions", t)
+        if self.selector.mode == "goal":
+            self._goal_update(s.active, initial=True)
+        self._tick("selection", t)
+
+    def agent_step(self, i: int) -> np.ndarray:
+        """Agent ``i``'s step in every active run; returns ``(B,)`` bool moved."""
+        s = self.s
+        act = s.active
+        t = time.perf_counter()
+        if self.options.revisit_limit is not None and self.A > 1:
+            blocked = s.steps_off[:, i] > self.options.revisit_limit
+        else:
+            blocked = np.zeros((self.B, self.H, self.W), dtype=bool)
+        here = s.pos[:, i].copy()
+        if self.selector.mode == "goal":
+            goal = s.goal[:, i]
+            want = act & np.any(goal != here, axis=1)
+            dist = self._dist_from(i, want, blocked)
+            t = self._tick("distance fields", t)
+            reach = want & (dist[self._rows, goal[:, 0], goal[:, 1]] > 0)
+            tgt = np.where(reach[:, None], goal, -1)
+            _, first = self.kernels.trace_sums(dist, tgt[:, None, :], np.zeros_like(dist))
+            nxt = np.where(reach[:, None], first[:, 0], here)
+            t = self._tick("planning", t)
+        else:
+            ctx = MoveContext(agent=i, need=act.copy(), known=s.known[:, i], region=s.region[:, i],
+                              pos=s.pos, blocked=blocked, view_range=self.R, kernels=self.kernels)
+            nxt = np.asarray(self._call(self.selector.next_cells, ctx), dtype=np.int32)
+            step = np.abs(nxt - here).sum(axis=1)
+            bad = act & (step > 1)
+            if bad.any():
+                raise PluginError(f"selector '{self.selector.name}' moved an agent by more than one cell")
+            nxt = np.where(act[:, None], nxt, here)
+            t = self._tick("selection", t)
+        wants_move = act & np.any(nxt != here, axis=1)
+        occupied = np.zeros(self.B, dtype=bool)
+        for j in range(self.A):
+            if j != i:
+                occupied |= np.all(s.pos[:, j] == nxt, axis=1)
+        ok = wants_move & ~occupied & (s.truth[self._rows, nxt[:, 0], nxt[:, 1]] != WALL)
+        rows = np.nonzero(ok)[0]
+        s.steps_off[rows, i, here[rows, 0], here[rows, 1]] += 1
+        s.pos[rows, i] = nxt[rows]
+        s.moves[rows, i] += 1
+        if self.options.revisit_limit is not None and self.A > 1:
+            # "cannot move": the plan gives no step (no path, or the goal is the agent's own cell)
+            stuck = act & ~np.any(nxt != here, axis=1)
+            s.steps_off[stuck, i] = 0
+        t = self._tick("moves", t)
+        sense(s.known[:, i], s.truth, s.pos[:, i], self.R, act)
+        t = self._tick("sensing", t)
+        self._exchange(act)
+        self._push(i, act)
+        self._tick("communication", t)
+        return ok
+
+    def _reassign(self, active: np.ndarray) -> None:
+        s = self.s
+        labels = reg_mod.label_map(s.region, s.owner)
+        central_unknown = (s.central == UNKNOWN)
+        for i in range(self.A):
+            empty = active & ~((s.known[:, i] == UNKNOWN) & s.region[:, i]).reshape(self.B, -1).any(axis=1)
+            if not empty.any():
+                continue
+            dist = self._dist_from(i, empty)
+            d = np.where(central_unknown & (dist >= 0), dist, _BIG)
+            dmin = d.reshape(self.B, -1).min(axis=1)
+            cell = first_rowmajor((d == dmin[:, None, None]) & (d < _BIG))
+            found = empty & (cell[:, 0] >= 0)
+            lost = empty & ~found
+            if found.any():
+                lab = labels[self._rows, np.maximum(cell[:, 0], 0), np.maximum(cell[:, 1], 0)]
+                new = labels == lab[:, None, None]
+                if self.selector.region_union:
+                    new |= s.region[:, i]
+                s.region[found, i] = new[found]
+            if lost.any() and not self.selector.region_union:
+                s.region[lost, i] = False
+
+    def _goal_update(self, active: np.ndarray, initial: bool = False) -> None:
+        s = self.s
+        B, A = self.B, self.A
+        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
+        served = np.zeros((B, A), dtype=bool)
+        distinct = bool(getattr(self.selector, "use_distinct_goals", self.selector.distinct_goals))
+        for i in range(A):
+            memb = inr[:, i, :] & active[:, None]
+            memb[:, i] = active
+            mult = memb.astype(np.int64)
+            mult[:, i] += active
+            merged = s.known[:, i].copy()
+            for k in range(A):
+                if k == i:
+                    continue
+                m = memb[:, k][:, None, None] & (merged == UNKNOWN)
+                np.copyto(merged, s.known[:, k], where=m)
+            # the merged map forgets agent marks and marks only the group's members (reference)
+            merged[merged == AGENT] = FREE
+            for k in range(A):
+                rows = np.nonzero(memb[:, k])[0]
+                merged[rows, s.pos[rows, k, 0], s.pos[rows, k, 1]] = AGENT
+            for k in range(A):
+                rows = memb[:, k]
+                s.known[rows, k] = merged[rows]
+            if distinct:
+                unknown_count = (merged == UNKNOWN).reshape(B, -1).sum(axis=1)
+                use = active & (unknown_count >= mult.sum(axis=1))
+                taken = np.zeros((B, self.H, self.W), dtype=bool)
+                for k in range(A):
+                    rows = np.nonzero(use & memb[:, k])[0]
+                    taken[rows, s.goal[rows, k, 0], s.goal[rows, k, 1]] = True
+            for slot in [i] + list(range(A)):
+                in_group = memb[:, slot]
+                g = s.goal[:, slot]
+                goal_known = s.known[self._rows, slot, g[:, 0], g[:, 1]] != UNKNOWN
+                if self.selector.reselect_every_round:
+                    need = in_group & ~served[:, slot]
+                else:
+                    need = in_group & ~served[:, slot] & goal_known
+                if not need.any():
+                    continue
+                self._select(slot, need, mult, taken if distinct else None,
+                             use if distinct else None)
+                if distinct:
+                    rows = np.nonzero(need & use)[0]
+                    taken[rows, s.goal[rows, slot, 0], s.goal[rows, slot, 1]] = True
+            served[:, i] |= active
+
+    def _select(self, k: int, need: np.ndarray, mult: np.ndarray, taken, use) -> None:
+        s = self.s
+        t = time.perf_counter()
+        dist = self._dist_from(k, need)
+        t = self._tick("distance fields", t)
+        cand = (s.known[:, k] == UNKNOWN) & s.region[:, k] & (dist >= 0) & need[:, None, None]
+        if taken is not None:
+            cand &= ~(taken & use[:, None, None])
+        ctx = GoalContext(agent=k, need=need, known=s.known[:, k], region=s.region[:, k], pos=s.pos,
+                          group=mult, dist=dist, candidates=cand, view_range=self.R,
+                          kernels=self.kernels)
+        goals = np.asarray(self._call(self.selector.select, ctx), dtype=np.int32)
+        if goals.shape != (self.B, 2):
+            raise PluginError(f"selector '{self.selector.name}' returned goals of shape {goals.shape}, "
+                              f"expected {(self.B, 2)}")
+        g = goals[need]
+        if ((g < 0).any(axis=1) | (g[:, 0] >= self.H) | (g[:, 1] >= self.W)).any():
+            raise PluginError(f"selector '{self.selector.name}' returned a goal outside the grid")
+        s.goal[need, k] = g
+        self._tick("selection", t)
+
+    def end_of_round(self, moved: np.ndarray) -> None:
+        s = self.s
+        act = s.active.copy()
+        t = time.perf_counter()
+        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
+        self._call(self.partitioner.merge, s.region, inr, act)
+        self._reassign(act)
+        t = self._tick("regions", t)
+        if self.selector.mode == "goal":
+            self._goal_update(act)
+        self._tick("selection", t)
+        s.rounds[act] += 1
+        s.idle_rounds[act & ~moved] += 1
+        cov = self._coverage()
+        s.coverage.append(np.where(act, cov, np.nan))
+        full = act & ((s.central[:, 1:-1, 1:-1] != UNKNOWN).reshape(self.B, -1).all(axis=1))
+        s.completed |= full
+        stop = full.copy()
+        limit = self.selector.idle_round_limit
+        if limit is None:
+            if self.options.stop_when_idle:
+                stop |= act & ~moved
+        else:
+            stop |= act & (s.idle_rounds >= limit)
+        stop |= act & (s.rounds >= self.round_cap)
+        s.active &= ~stop
+
+    def run(self, on_step=None, on_round=None) -> State:
+        """Run every run of the batch to its end and return the final state.
+
+        :param on_step: optional ``f(engine, agent_index, moved)`` called after every agent step.
+        :param on_round: optional ``f(engine)`` called after the start and after every round.
+        """
+        s = self.s
+        t0 = time.perf_counter()
+        self.start()
+        s.total_seconds += (time.perf_counter() - t0) / self.B
+        if on_round is not None:
+            on_round(self)
+        while s.active.any():
+            act = s.active.copy()
+            n_act = act.sum()
+            t_round = time.perf_counter()
+            moved = np.zeros(self.B, dtype=bool)
+            for i in range(self.A):
+                ok = self.agent_step(i)
+                moved |= ok
+                if on_step is not None:
+                    on_step(self, i, ok)
+            t_steps = time.perf_counter()
+            self.end_of_round(moved)
+            t_end = time.perf_counter()
+            s.step_seconds[act] += (t_steps - t_round) / n_act
+            s.total_seconds[act] += (t_end - t_round) / n_act
+            if on_round is not None:
+                on_round(self)
+        return s

@@ -1,0 +1,148 @@
+"""Composing plugins into runs: the library call behind ``explore run``."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from mazex.core.engine import Engine, ModelOptions
+from mazex.core.errors import ExploreError
+from mazex.core.maze import MazeOptions, grid_shape, make_run
+from mazex.core.metrics import run_metrics
+from mazex.core.plugins import Registry, default_registry
+
+MazeFactory = Callable[[int], tuple[np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """Everything that is shared by the runs of one batch (all but the seed).
+
+    :param selector: goal selector name (or alias).
+    :param partitioner: partitioner name.
+    :param comm: communication model name.
+    :param agents: number of agents.
+    :param size: maze size (the grid is ``2*(size//2)+1`` square).
+    :param obstacle_prob: the generator's obstacle probability.
+    :param selector_params: selector parameters (raw strings or values).
+    :param partitioner_params: partitioner parameters.
+    :param comm_params: communication model parameters.
+    :param options: model quirks (view range, anti-revisit, round cap).
+    :param maze: generator quirks.
+    """
+
+    selector: str = "nf"
+    partitioner: str = "voronoi"
+    comm: str = "broadcast"
+    agents: int = 4
+    size: int = 30
+    obstacle_prob: float = 0.85
+    selector_params: dict = field(default_factory=dict)
+    partitioner_params: dict = field(default_factory=dict)
+    comm_params: dict = field(default_factory=dict)
+    options: ModelOptions = ModelOptions()
+    maze: MazeOptions = MazeOptions()
+
+
+def default_selector(registry: Registry | None = None) -> str:
+    """``cu-lvp`` when installed, else ``nf``."""
+    registry = registry or default_registry()
+    return "cu-lvp" if "cu-lvp" in registry.entries["selector"] else "nf"
+
+
+def validate(config: ExperimentConfig, registry: Registry | None = None, custom_maze: bool = False):
+    """Check sizes, counts and plugin names; return the three plugin instances.
+
+    :raises ExploreError: with a one-line message naming the problem.
+    """
+    registry = registry or default_registry()
+    if not custom_maze and config.size < 5:
+        raise ExploreError(f"size must be at least 5, got {config.size}")
+    if not (0.0 <= config.obstacle_prob <= 1.0):
+        raise ExploreError(f"obstacle probability must be in [0, 1], got {config.obstacle_prob}")
+    if config.agents < 1:
+        raise ExploreError(f"agents must be at least 1, got {config.agents}")
+    if config.options.view_range < 1:
+        raise ExploreError(f"view range must be at least 1, got {config.options.view_range}")
+    if config.options.revisit_limit is not None and config.options.revisit_limit < 0:
+        raise ExploreError("revisit limit must be at least 0")
+    if config.options.round_cap is not None and config.options.round_cap < 1:
+        raise ExploreError("round cap must be at least 1")
+    if not custom_maze:
+        rows, cols = grid_shape(config.size)
+        interior = (rows - 2) * (cols - 2)
+        if config.agents > interior:
+            raise ExploreError(
+                f"{config.agents} agents cannot fit in a {rows}x{cols} maze ({interior} interior cells)"
+            )
+    selector = registry.create("selector", config.selector, config.selector_params)
+    partitioner = registry.create("partitioner", config.partitioner, config.partitioner_params)
+    comm = registry.create("comm", config.comm, config.comm_params)
+    return selector, partitioner, comm
+
+
+def run_batch(config: ExperimentConfig, seeds: Sequence[int], registry: Registry | None = None,
+              maze_factory: MazeFactory | None = None, profile: dict | None = None,
+              engine_hook: Callable[[Engine], None] | None = None,
+              on_step=None, on_round=None) -> list[dict[str, Any]]:
+    """Run one batch: every seed with the same configuration; one result row per seed.
+
+    :param config: the shared configuration.
+    :param seeds: one seed per run; the seed fully determines maze and starts.
+    :param registry: plugins to use (default: the installed ones).
+    :param maze_factory: ``seed -> (grid, starts)`` to replace the generator (an injectable maze).
+    :param profile: if given, filled with seconds per phase for the batch.
+    :param engine_hook: called with the engine before it runs (for tests and animations).
+    :param on_step: passed to :meth:`Engine.run` (called after every agent step).
+    :param on_round: passed to :meth:`Engine.run` (called after the start and every round).
+    """
+    registry = registry or default_registry()
+    selector, partitioner, comm = validate(config, registry, custom_maze=maze_factory is not None)
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        return []
+    grids, starts = [], []
+    for seed in seeds:
+        if maze_factory is None:
+            g, st = make_run(seed, config.size, config.obstacle_prob, config.agents, config.maze)
+        else:
+            g, st = maze_factory(seed)
+        grids.append(g)
+        starts.append(st)
+    shapes = {g.shape for g in grids}
+    if len(shapes) != 1:
+        raise ExploreError("all runs of a batch must share one grid shape")
+    engine = Engine(np.stack(grids), np.stack(starts), selector, partitioner, comm, config.options,
+                    profile=profile is not None)
+    if engine_hook is not None:
+        engine_hook(engine)
+    state = engine.run(on_step=on_step, on_round=on_round)
+    if profile is not None:
+        profile.update(engine.profile)
+    rows, cols = engine.H, engine.W
+    base = {
+        "selector": selector.name,
+        "partitioner": partitioner.name,
+        "comm": comm.name,
+        "size": config.size,
+        "rows": rows,
+        "cols": cols,
+        "obstacle_prob": config.obstacle_prob,
+        "agents": config.agents,
+        "view_range": config.options.view_range,
+        "params": dict(selector.params),
+    }
+    out = []
+    for b, seed in enumerate(seeds):
+        row = dict(base, seed=seed)
+        row["params"] = dict(selector.params)
+        row.update(run_metrics(state, b, config.agents))
+        out.append(row)
+    return out
+
+
+def explore(config: ExperimentConfig, seed: int = 0, **kwargs) -> dict[str, Any]:
+    """One run (a batch of one)."""
+    return run_batch(config, [seed], **kwargs)[0]

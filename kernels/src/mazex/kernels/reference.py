@@ -1,0 +1,114 @@
+"""Plain numpy / Python references for every kernel in :mod:`mazex.kernels.ops`.
+
+They are slow and obvious on purpose: the tests compare the kernels against them cell for cell.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1))
+
+
+def bfs_ref(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
+    passable = np.asarray(passable)
+    n, h, w = passable.shape
+    dist = np.full((n, h, w), -1, dtype=np.int32)
+    for i in range(n):
+        sr, sc = (int(v) for v in sources[i])
+        if sr < 0:
+            continue
+        dist[i, sr, sc] = 0
+        queue = deque([(sr, sc)])
+        while queue:
+            r, c = queue.popleft()
+            for dr, dc in NEIGHBOURS:
+                rr, cc = r + dr, c + dc
+                if 0 <= rr < h and 0 <= cc < w and dist[i, rr, cc] < 0 and passable[i, rr, cc]:
+                    dist[i, rr, cc] = dist[i, r, c] + 1
+                    queue.append((rr, cc))
+    return dist
+
+
+def trace_ref(dist2d: np.ndarray, target) -> list[tuple[int, int]]:
+    """Cells of the traced-back path from ``target`` to the source (target first); [] if unreachable."""
+    h, w = dist2d.shape
+    r, c = (int(v) for v in target)
+    if r < 0 or dist2d[r, c] < 0:
+        return []
+    path = [(r, c)]
+    while dist2d[r, c] > 0:
+        d = dist2d[r, c]
+        for dr, dc in NEIGHBOURS:
+            rr, cc = r + dr, c + dc
+            if 0 <= rr < h and 0 <= cc < w and dist2d[rr, cc] == d - 1:
+                r, c = rr, cc
+                break
+        path.append((r, c))
+    return path
+
+
+def trace_sums_ref(dist, targets, values):
+    n, k = targets.shape[:2]
+    sums = np.zeros((n, k), dtype=np.int64)
+    first = np.full((n, k, 2), -1, dtype=np.int32)
+    for i in range(n):
+        for j in range(k):
+            path = trace_ref(dist[i], targets[i, j])
+            if not path:
+                continue
+            sums[i, j] = sum(int(values[i, r, c]) for r, c in path)
+            first[i, j] = path[-2] if len(path) > 1 else path[0]
+    return sums, first
+
+
+def heat_field_ref(masked, source, alpha, iterations, active=None):
+    masked = np.asarray(masked)
+    n, h, w = masked.shape
+    out = np.zeros((n, h, w), dtype=np.float64)
+    for i in range(n):
+        if active is not None and not active[i]:
+            continue
+        open_ = masked[i] <= 0
+        s = np.where(masked[i] == -1, float(source[i]), 0.0)
+        u = np.zeros((h, w))
+        for _ in range(iterations):
+            acc = np.zeros((h, w))
+            cnt = np.zeros((h, w))
+            for dr, dc in NEIGHBOURS:
+                shifted_u = np.zeros((h, w))
+                shifted_open = np.zeros((h, w), dtype=bool)
+                dst = (slice(max(0, -dr), h - max(0, dr)), slice(max(0, -dc), w - max(0, dc)))
+                src = (slice(max(0, dr), h - max(0, -dr)), slice(max(0, dc), w - max(0, -dc)))
+                shifted_u[dst] = u[src]
+                shifted_open[dst] = open_[src]
+                acc = acc + np.where(shifted_open, shifted_u, 0.0)
+                cnt = cnt + shifted_open
+            u = (acc + s) / (cnt + alpha)
+        out[i] = u
+    return out
+
+
+def broadcast_ref(known, pos, comm_range, active=None):
+    n, a_count = known.shape[:2]
+    pairs = np.zeros(n, dtype=np.int32)
+    for i in range(n):
+        if active is not None and not active[i]:
+            continue
+        k = known[i]
+        k[k == 2] = 0
+        for a in range(a_count):
+            k[a, pos[i, a, 0], pos[i, a, 1]] = 2
+        for a in range(a_count):
+            for b in range(a_count):
+                if a == b:
+                    continue
+                if abs(int(pos[i, a, 0]) - int(pos[i, b, 0])) + abs(int(pos[i, a, 1]) - int(pos[i, b, 1])) <= comm_range:
+                    unknown = k[a] == -1
+                    k[a][unknown] = k[b][unknown]
+                    k[a, pos[i, a, 0], pos[i, a, 1]] = 2
+                    k[a, pos[i, b, 0], pos[i, b, 1]] = 2
+                    pairs[i] += 1
+    return pairs

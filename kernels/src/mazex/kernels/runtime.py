@@ -1,0 +1,66 @@
+"""Lazy Taichi start-up.
+
+Taichi prints a banner on import and must not be initialised before a process forks (the child
+hangs). This module imports Taichi only when a kernel is first needed, sends the banner to stderr,
+and refuses, with a clear error, to run kernels in a forked child of an initialised parent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import threading
+
+_lock = threading.Lock()
+_state: dict = {"ti": None, "pid": None, "threads": None}
+
+
+class TaichiForkError(RuntimeError):
+    """Raised when kernels are used in a process forked after Taichi was initialised."""
+
+
+def _threads_from_env() -> int | None:
+    value = os.environ.get("MAZEX_THREADS")
+    if value:
+        return max(1, int(value))
+    return None
+
+
+def ensure_init(threads: int | None = None):
+    """Import and initialise Taichi on the CPU backend once per process; return the module.
+
+    :param threads: number of CPU threads Taichi may use; ``None`` reads ``MAZEX_THREADS`` and falls
+        back to every core. Ignored once Taichi is running.
+    """
+    if _state["ti"] is not None:
+        if _state["pid"] != os.getpid():
+            raise TaichiForkError(
+                "Taichi was initialised before this process was forked; start workers with the "
+                "'spawn' or 'forkserver' method instead"
+            )
+        return _state["ti"]
+    with _lock:
+        if _state["ti"] is None:
+            with contextlib.redirect_stdout(sys.stderr):
+                import taichi as ti
+
+                if threads is None:
+                    threads = _threads_from_env()
+                kwargs = dict(arch=ti.cpu, log_level=ti.WARN, default_ip=ti.i32, default_fp=ti.f64)
+                if threads is not None:
+                    kwargs["cpu_max_num_threads"] = threads
+                ti.init(**kwargs)
+            _state.update(ti=ti, pid=os.getpid(), threads=threads)
+    return _state["ti"]
+
+
+def is_initialised() -> bool:
+    """Whether this process has started Taichi."""
+    return _state["ti"] is not None
+
+
+def sync() -> None:
+    """Wait for every launched kernel (``ti.sync()``); a no-op before start-up."""
+    if _state["ti"] is not None:
+        _state["ti"].sync()

@@ -1,0 +1,96 @@
+"""The CLI contract, through typer's CliRunner and one real subprocess."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from mazex.cli.app import app
+
+runner = CliRunner()
+REQUIRED = {"selector", "partitioner", "comm", "size", "rows", "cols", "obstacle_prob", "agents",
+            "seed", "rounds", "exploration_cost", "exploration_efficiency", "map_quality",
+            "comm_cost_bits", "compute_seconds", "exploration_time", "completed"}
+
+
+def invoke(*args):
+    return runner.invoke(app, list(args))
+
+
+def test_run_json_has_the_contract_keys():
+    r = invoke("run", "--selector", "nf", "--partitioner", "voronoi", "--comm", "broadcast",
+               "--agents", "3", "--size", "15", "--obstacle-prob", "0.85", "--seed", "1",
+               "--view-range", "2", "--json")
+    assert r.exit_code == 0, r.output
+    row = json.loads(r.stdout)
+    assert REQUIRED <= set(row)
+    assert row["agents"] == 3 and row["rows"] == 15 and row["seed"] == 1 and row["selector"] == "nf"
+    assert row["completed"] is True and row["map_quality"] == 1.0
+
+
+def test_run_summary_is_readable():
+    r = invoke("run", "--selector", "nearest-frontier", "--size", "11", "--agents", "2")
+    assert r.exit_code == 0
+    assert "rounds" in r.stdout and "exploration_cost" in r.stdout and "11x11" in r.stdout
+
+
+def test_defaults(registry):
+    r = invoke("run", "--json", "--size", "9")
+    row = json.loads(r.stdout)
+    expected = "cu-lvp" if "cu-lvp" in registry.entries["selector"] else "nf"
+    assert (row["selector"], row["partitioner"], row["comm"], row["agents"], row["obstacle_prob"],
+            row["seed"]) == (expected, "voronoi", "broadcast", 4, 0.85, 0)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--selector", "nope"], "valid: "),
+    (["--partitioner", "nope"], "voronoi"),
+    (["--comm", "nope"], "broadcast"),
+    (["--agents", "0"], "agents"),
+    (["--agents", "500", "--size", "9"], "agents"),
+    (["--size", "4"], "size"),
+    (["--obstacle-prob", "1.5"], "obstacle"),
+    (["--obstacle-prob", "-0.1"], "obstacle"),
+    (["--view-range", "0"], "view range"),
+    (["--agents", "x"], "--agents"),
+    (["--param", "lambda"], "NAME=VALUE"),
+])
+def test_bad_input_is_one_line_exit_2(args, needle):
+    r = invoke("run", *args)
+    assert r.exit_code == 2, r.output
+    assert r.stdout == ""
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0]
+    assert "Traceback" not in r.output
+
+
+def test_unknown_selector_lists_valid_names(registry):
+    r = invoke("run", "--selector", "nope")
+    for name in registry.names("selector"):
+        assert name in r.stderr
+
+
+def test_plugins_lists_kind_name_distribution_version(registry):
+    r = invoke("plugins")
+    assert r.exit_code == 0
+    for kind in ("partitioner", "selector", "comm"):
+        for name in registry.names(kind):
+            entry = registry.get(kind, name)
+            line = next(l for l in r.stdout.splitlines() if l.startswith(kind) and f" {name}" in l)
+            assert entry.distribution in line and entry.version in line
+    rows = json.loads(invoke("plugins", "--json").stdout)
+    assert {(x["kind"], x["name"]) for x in rows} >= {("selector", "nf"), ("partitioner", "voronoi"),
+                                                       ("partitioner", "none"), ("comm", "broadcast")}
+
+
+def test_console_script_stdout_is_pure_json():
+    exe = Path(sys.executable).with_name("explore")
+    out = subprocess.run([str(exe), "run", "--json", "--size", "9", "--agents", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    json.loads(out.stdout)  # exactly one JSON object, no Taichi banner
+    bad = subprocess.run([str(exe), "run", "--selector", "nope"], capture_output=True, text=True)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr

@@ -1,0 +1,101 @@
+"""Taichi kernels against their plain numpy references, and hand-worked cases."""
+
+import numpy as np
+import pytest
+
+from mazex.kernels import bfs, broadcast_exchange, heat_field, trace_path, trace_sums
+from mazex.kernels import reference as ref
+
+from conftest import grid_from
+
+
+def test_bfs_hand_case():
+    g = grid_from("""
+        #####
+        #...#
+        #.#.#
+        #...#
+        #####
+    """)
+    d = bfs((g == 0)[None], np.array([[1, 1]]))[0]
+    assert d[1, 1] == 0 and d[1, 3] == 2 and d[3, 3] == 4 and d[3, 1] == 2
+    assert d[2, 2] == -1 and d[0, 0] == -1
+
+
+def test_bfs_source_below_zero_leaves_grid_unreachable():
+    d = bfs(np.ones((2, 4, 4), dtype=np.int8), np.array([[0, 0], [-1, -1]]))
+    assert (d[1] == -1).all() and d[0, 3, 3] == 6
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_bfs_matches_reference(seed):
+    rng = np.random.default_rng(seed)
+    n, h, w = 6, 9 + seed, 13
+    passable = (rng.random((n, h, w)) > 0.35).astype(np.int8)
+    src = np.stack([rng.integers(0, h, n), rng.integers(0, w, n)], 1)
+    assert np.array_equal(bfs(passable, src), ref.bfs_ref(passable, src))
+
+
+def test_trace_prefers_down_up_right_left():
+    # open 3x3: from (0,0) to (2,2); tracing back from (2,2) takes "up" first (depth-1 neighbour
+    # in order down, up, right, left), so the path runs down the right column
+    d = bfs(np.ones((1, 3, 3), dtype=np.int8), np.array([[0, 0]]))
+    path, first = trace_path(d, np.array([[2, 2]]))
+    assert {tuple(x) for x in np.argwhere(path[0])} == {(2, 2), (1, 2), (0, 2), (0, 1), (0, 0)}
+    assert tuple(first[0]) == (0, 1)
+    sums, first2 = trace_sums(d, np.array([[[2, 2], [0, 0], [0, 1]]]), np.ones((1, 3, 3)))
+    assert sums.tolist() == [[5, 1, 2]]
+    assert first2[0].tolist() == [[0, 1], [0, 0], [0, 1]]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_trace_sums_match_reference(seed):
+    rng = np.random.default_rng(100 + seed)
+    n, h, w, k = 5, 11, 12, 7
+    passable = (rng.random((n, h, w)) > 0.3).astype(np.int8)
+    src = np.stack([rng.integers(0, h, n), rng.integers(0, w, n)], 1)
+    d = bfs(passable, src)
+    tg = np.stack([rng.integers(0, h, (n, k)), rng.integers(0, w, (n, k))], 2)
+    tg[0, 0] = -1
+    vals = rng.integers(0, 9, (n, h, w))
+    s1, f1 = trace_sums(d, tg, vals)
+    s2, f2 = ref.trace_sums_ref(d, tg, vals)
+    assert np.array_equal(s1, s2) and np.array_equal(f1, f2)
+
+
+def test_heat_field_hand_case():
+    # 1x3 strip: unknown in the middle, free at both ends, alpha 1, S 2, one sweep from 0:
+    # middle = (0 + 0 + 2) / (2 + 1); ends = (0 + 0) / (1 + 1)
+    m = np.array([[[0, -1, 0]]], dtype=np.int8)
+    u = heat_field(m, np.array([2.0]), 1.0, 1)
+    assert np.allclose(u[0, 0], [0.0, 2.0 / 3.0, 0.0])
+    # second sweep: ends get (2/3) / 2, the middle (0 + 0 + 2) / 3
+    u = heat_field(m, np.array([2.0]), 1.0, 2)
+    assert np.allclose(u[0, 0], [1.0 / 3.0, 2.0 / 3.0, 1.0 / 3.0])
+
+
+@pytest.mark.parametrize("iterations", [1, 2, 7, 100])
+def test_heat_field_identical_to_reference(iterations):
+    rng = np.random.default_rng(iterations)
+    m = rng.integers(-1, 3, (4, 8, 10)).astype(np.int8)
+    src = rng.integers(1, 60, 4).astype(float)
+    active = np.array([1, 1, 0, 1])
+    a = heat_field(m, src, 10.0, iterations, active)
+    b = ref.heat_field_ref(m, src, 10.0, iterations, active)
+    assert np.array_equal(a, b)  # bit-for-bit
+
+
+def test_broadcast_matches_reference():
+    rng = np.random.default_rng(7)
+    kn = rng.integers(-1, 3, (5, 4, 9, 9)).astype(np.int8)
+    pos = np.stack([rng.integers(0, 9, (5, 4)), rng.integers(0, 9, (5, 4))], 2)
+    kn2 = kn.copy()
+    active = np.array([1, 0, 1, 1, 1])
+    p1 = broadcast_exchange(kn, pos, 5, active)
+    p2 = ref.broadcast_ref(kn2, pos, 5, active)
+    assert np.array_equal(p1, p2) and np.array_equal(kn, kn2)
+
+
+def test_broadcast_rejects_non_int8():
+    with pytest.raises(TypeError):
+        broadcast_exchange(np.zeros((1, 2, 3, 3), dtype=np.int32), np.zeros((1, 2, 2)), 3)

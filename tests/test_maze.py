@@ -1,0 +1,72 @@
+"""The generator of SPEC section 2 and random starts."""
+
+from collections import deque
+
+import numpy as np
+import pytest
+
+from mazex.core import ExploreError, generate_maze, grid_shape, make_run
+
+
+def reachable_all(g):
+    free = np.argwhere(g == 0)
+    seen = {tuple(free[0])}
+    q = deque([tuple(free[0])])
+    while q:
+        r, c = q.popleft()
+        for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            n = (r + dr, c + dc)
+            if 0 <= n[0] < g.shape[0] and 0 <= n[1] < g.shape[1] and g[n] == 0 and n not in seen:
+                seen.add(n)
+                q.append(n)
+    return len(seen) == len(free)
+
+
+@pytest.mark.parametrize("size,shape", [(5, (5, 5)), (15, (15, 15)), (30, (31, 31)), (50, (51, 51))])
+def test_grid_shape(size, shape):
+    assert grid_shape(size) == shape
+    g = generate_maze(size, size, 0.85, np.random.default_rng(0))
+    assert g.shape == shape
+
+
+@pytest.mark.parametrize("p", [0.0, 0.15, 0.85, 1.0])
+def test_walled_border_and_everything_reachable(p):
+    for seed in range(30):
+        g = generate_maze(30, 30, p, np.random.default_rng(seed))
+        assert g[0].all() and g[-1].all() and g[:, 0].all() and g[:, -1].all()
+        assert reachable_all(g)
+
+
+def test_no_interior_cell_walled_in_on_four_sides():
+    for seed in range(20):
+        g = generate_maze(15, 15, 1.0, np.random.default_rng(seed))
+        inner = g[1:-1, 1:-1]
+        four = g[2:, 1:-1] & g[:-2, 1:-1] & g[1:-1, 2:] & g[1:-1, :-2]
+        assert not four.any()
+
+
+def test_dense_is_denser_and_matches_reference_density():
+    dense = np.mean([(generate_maze(30, 30, 0.85, np.random.default_rng(s)) == 0).mean() for s in range(100)])
+    open_ = np.mean([(generate_maze(30, 30, 0.15, np.random.default_rng(s)) == 0).mean() for s in range(100)])
+    assert dense < open_
+    # the reference's means over 300 mazes: 0.584 and 0.862
+    assert abs(dense - 0.584) < 0.01 and abs(open_ - 0.862) < 0.01
+
+
+def test_same_seed_same_maze_and_starts():
+    a = make_run(42, 30, 0.85, 6)
+    b = make_run(42, 30, 0.85, 6)
+    c = make_run(43, 30, 0.85, 6)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_starts_distinct_and_free():
+    g, st = make_run(3, 15, 0.85, 20)
+    assert len({tuple(x) for x in st}) == 20
+    assert all(g[r, c] == 0 for r, c in st)
+
+
+def test_too_many_agents_for_free_cells():
+    with pytest.raises(ExploreError, match="free cells"):
+        make_run(0, 5, 1.0, 9)

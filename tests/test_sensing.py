@@ -1,0 +1,49 @@
+"""Sensing on hand-built maps (SPEC section 3)."""
+
+import numpy as np
+
+from mazex.core.sensing import sense
+
+from conftest import grid_from
+
+
+def seen_after(grid, pos, r=2):
+    known = np.full((1,) + grid.shape, -1, dtype=np.int8)
+    sense(known, grid[None], np.array([pos]), r, np.array([True]))
+    return known[0]
+
+
+def test_rays_stop_at_walls_and_diagonals_pass_beside_walls():
+    g = grid_from("""
+        #######
+        #.....#
+        #.#...#
+        #..#..#
+        #.....#
+        #.....#
+        #######
+    """)
+    k = seen_after(g, (3, 3 - 1))  # agent at (3, 2): wall right of it at (3, 3)
+    assert k[3, 2] == 0
+    assert k[3, 3] == 1 and k[3, 4] == -1          # east ray stops at the wall
+    assert k[2, 2] == 1 and k[1, 2] == -1          # north ray stops at the wall at (2, 2)
+    assert k[4, 3] == 0 and k[5, 4] == 0           # SE diagonal not blocked by walls beside it
+    assert k[2, 3] == 0 and k[1, 4] == 0           # NE diagonal passes between (2,2) and (3,3)
+    assert k[3, 1] == 0 and k[3, 0] == 1           # west ray: free then border wall
+    assert k[5, 2] == 0 and k[4, 2] == 0           # south ray, two cells
+    assert k[2, 1] == 0 and k[1, 0] == 1           # NW diagonal
+    assert (k != -1).sum() == 1 + 16 - 2           # own cell + 16 ray cells, two lost behind walls
+
+
+def test_grid_edges_and_off_ray_cells():
+    g = np.zeros((4, 4), dtype=np.int8)
+    k = seen_after(g, (0, 0))
+    assert k[0, 1] == 0 and k[0, 2] == 0 and k[1, 1] == 0 and k[2, 2] == 0
+    assert k[1, 2] == -1 and k[2, 1] == -1  # not on any ray
+    assert k[0, 3] == -1                    # beyond range 2
+
+
+def test_view_range_one_sees_at_most_eight():
+    g = np.zeros((5, 5), dtype=np.int8)
+    k = seen_after(g, (2, 2), r=1)
+    assert (k != -1).sum() == 9
