@@ -346,3 +346,36 @@ def with_fallback(goals: np.ndarray, pos: np.ndarray, agent: int) -> np.ndarray:
     none = out[:, 0] < 0
     out[none] = pos[none, agent]
     return out
+
+
+def manhattan_sum(pos: np.ndarray, weights: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """``(B, H, W)``: for every cell, the sum over agents ``k`` of ``weights[:, k]`` times the
+    Manhattan distance from the cell to agent ``k``.
+
+    :param pos: ``(B, A, 2)`` agent cells.
+    :param weights: ``(B, A)`` multiplicities (e.g. ``GoalContext.group``).
+    :param shape: ``(H, W)``.
+    """
+    h, w = shape
+    rr = np.arange(h)[None, None, :]
+    cc = np.arange(w)[None, None, :]
+    wt = weights.astype(np.int64)[:, :, None]
+    row_part = (np.abs(rr - pos[:, :, 0, None]) * wt).sum(axis=1)  # (B, H)
+    col_part = (np.abs(cc - pos[:, :, 1, None]) * wt).sum(axis=1)  # (B, W)
+    return row_part[:, :, None] + col_part[:, None, :]
+
+
+def padded_cells(mask: np.ndarray) -> np.ndarray:
+    """``(B, K, 2)`` the True cells of each run in row-major order, padded with ``-1`` rows to the
+    largest count ``K`` (at least 1)."""
+    b = mask.shape[0]
+    counts = mask.reshape(b, -1).sum(axis=1)
+    k = max(1, int(counts.max()) if b else 1)
+    out = np.full((b, k, 2), -1, dtype=np.int32)
+    idx = np.argwhere(mask)  # row-major within each run
+    if len(idx):
+        run = idx[:, 0]
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        slot = np.arange(len(idx)) - start[run]
+        out[run, slot] = idx[:, 1:]
+    return out

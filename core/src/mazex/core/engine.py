@@ -255,7 +255,7 @@ class Engine:
         B, A = self.B, self.A
         inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
         served = np.zeros((B, A), dtype=bool)
-        distinct = bool(getattr(self.selector, "use_distinct_goals", self.selector.distinct_goals))
+        distinct = bool(self.selector.distinct_goals)
         for i in range(A):
             memb = inr[:, i, :] & active[:, None]
             memb[:, i] = active

@@ -1,0 +1,35 @@
+"""``cu-jgr`` (SPEC section 5): maximise ``Unex(f, R) / (pi R^2) - lambda * L(f) / max L`` over
+every reachable candidate, with ``L`` = path length + 1; only a value above -1 can win; ties first
+row-major."""
+
+import math
+
+import numpy as np
+
+from mazex.core import GoalSelector, Param, hookimpl
+from mazex.core.api import argbest_rowmajor, with_fallback
+
+
+class CuJgr(GoalSelector):
+    name = "cu-jgr"
+    summary = "expected unknown cells at the goal minus lambda x relative path length"
+    params_spec = (
+        Param("lambda", 0.8, float, "weight of the path-length cost", check=lambda v: v >= 0,
+              check_doc="at least 0"),
+    )
+
+    def select(self, ctx):
+        lam = self.params["lambda"]
+        cand = ctx.candidates
+        length = (ctx.dist + 1).astype(np.float64)
+        max_len = np.where(cand, length, 0.0).reshape(len(cand), -1).max(axis=1)
+        max_len = np.where(max_len > 0, max_len, 1.0)
+        r = ctx.view_range
+        gain = ctx.kernels.unex(ctx.known, r) / (math.pi * r * r)
+        score = gain - lam * length / max_len[:, None, None]
+        return with_fallback(argbest_rowmajor(score, cand & (score > -1.0)), ctx.pos, ctx.agent)
+
+
+@hookimpl
+def register_goal_selectors(register):
+    register(CuJgr)

@@ -1,0 +1,55 @@
+"""``cu-lvp``, the paper's method (SPEC section 5).
+
+Candidates at the smallest path length (with distinct goals in a group). One: take it. Several:
+maximise ``N(u_mnm) + lambda * N(u_jgr)``, where ``u_mnm(f)`` sums the Manhattan distances from
+``f`` to the group list (the agent twice), ``u_jgr(f)`` sums ``Unex(c, R)`` over every cell ``c`` of
+the traced-back BFS path from the agent to ``f`` (both ends), and ``N`` divides by the maximum over
+the tied candidates. Ties first row-major.
+"""
+
+import numpy as np
+
+from mazex.core import GoalSelector, Param, hookimpl
+from mazex.core.api import argbest_rowmajor, manhattan_sum, nearest_candidates, padded_cells, with_fallback
+
+
+def _normalise(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    top = np.where(mask, values, 0).reshape(len(values), -1).max(axis=1).astype(np.float64)
+    top = np.where(top != 0, top, 1.0)
+    return values / top[:, None, None]
+
+
+class CuLvp(GoalSelector):
+    name = "cu-lvp"
+    summary = "nearest frontiers, scored by group spread (u_mnm) + lambda x unknown cells along the path (u_jgr)"
+    params_spec = (
+        Param("lambda", 0.2, float, "weight of the path utility u_jgr", check=lambda v: v >= 0,
+              check_doc="at least 0"),
+        Param("distinct_goals", True, bool, "no two agents of a group share a goal"),
+    )
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.distinct_goals = self.params["distinct_goals"]
+
+    def select(self, ctx):
+        near = nearest_candidates(ctx)
+        b = near.shape[0]
+        u_mnm = manhattan_sum(ctx.pos, ctx.group, near.shape[1:]).astype(np.float64)
+        several = near.reshape(b, -1).sum(axis=1) > 1
+        u_jgr = np.zeros(near.shape, dtype=np.float64)
+        if several.any():
+            tied = near & several[:, None, None]
+            targets = padded_cells(tied)  # (B, K, 2)
+            unex = ctx.kernels.unex(ctx.known, ctx.view_range)
+            sums, _ = ctx.kernels.trace_sums(ctx.dist, targets, unex)
+            ok = targets[:, :, 0] >= 0
+            run = np.broadcast_to(np.arange(b)[:, None], ok.shape)[ok]
+            u_jgr[run, targets[ok][:, 0], targets[ok][:, 1]] = sums[ok]
+        score = _normalise(u_mnm, near) + self.params["lambda"] * _normalise(u_jgr, near)
+        return with_fallback(argbest_rowmajor(score, near), ctx.pos, ctx.agent)
+
+
+@hookimpl
+def register_goal_selectors(register):
+    register(CuLvp)

@@ -1,0 +1,100 @@
+"""``hedac`` (SPEC section 5): a heat-equation potential field that picks the next cell directly.
+
+Per agent step: copy the agent's known map (anti-revisit cells as walls), make every cell outside
+its region a wall, and solve ``iterations`` Jacobi sweeps of the heat field from ``u = 0`` with
+source ``S`` (known cells of the masked map) on its unknown cells (a batched Taichi kernel). When
+the masked map has no unknown cell the agent can reach, it falls back to a nearest-frontier goal of
+its region on the unmasked map (kept while it stays unknown) and sets ``u = +inf`` along the path
+to it. It then moves to the 4-neighbour with the largest ``u`` whose known value is free or unknown
+(with anti-collision, known agent cells are excluded); ties in neighbour order; none: stay.
+Regions are kept when new ones are taken (union); a run ends at its 10th round without movement.
+"""
+
+import numpy as np
+
+from mazex.core import AGENT, UNKNOWN, WALL, GoalSelector, Param, hookimpl
+from mazex.core.api import first_rowmajor
+
+_NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
+_BIG = np.iinfo(np.int32).max
+
+
+class Hedac(GoalSelector):
+    name = "hedac"
+    summary = "heat-equation potential field over the agent's region (HEDAC), nearest-frontier fallback"
+    mode = "move"
+    region_union = True
+    idle_round_limit = 10
+    params_spec = (
+        Param("alpha", 10.0, float, "damping of the heat equation", check=lambda v: v > 0,
+              check_doc="greater than 0"),
+        Param("iterations", 100, int, "Jacobi sweeps per step", check=lambda v: v >= 1,
+              check_doc="at least 1"),
+        Param("anti_collision", True, bool, "never step onto a cell known to hold an agent"),
+    )
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self._goal = None  # (B, A, 2) fallback goals, -1 for none
+
+    def next_cells(self, ctx):
+        b, h, w = ctx.known.shape
+        a = ctx.pos.shape[1]
+        if self._goal is None or self._goal.shape[:2] != (b, a):
+            self._goal = np.full((b, a, 2), -1, dtype=np.int32)
+        rows = np.arange(b)
+        here = ctx.pos[:, ctx.agent]
+        own = ctx.known.copy()
+        own[ctx.blocked] = WALL
+        masked = own.copy()
+        masked[~ctx.region] = WALL
+        source = (masked >= 0).reshape(b, -1).sum(axis=1).astype(np.float64)
+        passable_m = (masked != WALL) & (masked != AGENT)
+        dist_m = ctx.kernels.bfs(passable_m, np.where(ctx.need[:, None], here, -1))
+        reach = ((masked == UNKNOWN) & (dist_m >= 0)).reshape(b, -1).any(axis=1)
+        u = ctx.kernels.heat_field(masked, source, self.params["alpha"], self.params["iterations"],
+                                   active=ctx.need & reach)
+        fallback = ctx.need & ~reach
+        if fallback.any():
+            u = self._fallback(ctx, own, u, fallback)
+        movable = own <= 0
+        if not self.params["anti_collision"]:
+            movable |= own == AGENT
+        best = np.full(b, -np.inf)
+        nxt = here.copy()
+        for dr, dc in _NEIGH:
+            r, c = here[:, 0] + dr, here[:, 1] + dc
+            inb = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            rc, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
+            val = u[rows, rc, cc]
+            ok = ctx.need & inb & movable[rows, rc, cc] & (val > best)
+            best = np.where(ok, val, best)
+            nxt[ok] = np.stack([r, c], axis=1)[ok]
+        return nxt
+
+    def _fallback(self, ctx, own, u, rows_mask):
+        """Nearest-frontier goal in the region on the unmasked map; ``u = +inf`` on its path."""
+        b = own.shape[0]
+        rows = np.arange(b)
+        here = ctx.pos[:, ctx.agent]
+        passable = (own != WALL) & (own != AGENT)
+        dist = ctx.kernels.bfs(passable, np.where(rows_mask[:, None], here, -1))
+        goal = self._goal[:, ctx.agent]
+        g = np.maximum(goal, 0)
+        keep = rows_mask & (goal[:, 0] >= 0) & (own[rows, g[:, 0], g[:, 1]] == UNKNOWN)
+        cand = (own == UNKNOWN) & ctx.region & (dist >= 0)
+        d = np.where(cand, dist, _BIG)
+        dmin = d.reshape(b, -1).min(axis=1)
+        new = first_rowmajor(cand & (d == dmin[:, None, None]))
+        new = np.where((new[:, 0] >= 0)[:, None], new, here)
+        chosen = np.where(keep[:, None], goal, new)
+        self._goal[rows_mask, ctx.agent] = chosen[rows_mask]
+        path, _ = ctx.kernels.trace_path(dist, np.where(rows_mask[:, None], chosen, -1))
+        u = u.copy()
+        u[path & rows_mask[:, None, None]] = np.inf
+        return u
+
+
+@hookimpl
+def register_goal_selectors(register):
+    register(Hedac)
