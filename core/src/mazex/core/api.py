@@ -27,7 +27,7 @@ class Param:
 
     :param name: the name used on the command line (``--param name=value``).
     :param default: the paper's value.
-    :param type: ``float``, ``int`` or ``bool``.
+    :param type: ``float``, ``int``, ``bool`` or ``str``.
     :param help: one line for ``explore plugins``.
     :param check: optional predicate a value must satisfy, with ``check_doc`` saying what it means.
     """
@@ -51,6 +51,8 @@ class Param:
                     value = False
                 else:
                     raise ValueError
+            elif self.type is str:
+                value = str(raw).strip()
             elif self.type is int:
                 if isinstance(raw, float) and not raw.is_integer():
                     raise ValueError
@@ -165,18 +167,18 @@ class Kernels:
         return bfs(passable, sources)
 
     @staticmethod
-    def trace_sums(dist, targets, values):
+    def trace_sums(dist, targets, values, order="durl"):
         """Sums of ``values`` along traced-back paths; see :func:`mazex.kernels.trace_sums`."""
         from mazex.kernels import trace_sums
 
-        return trace_sums(dist, targets, values)
+        return trace_sums(dist, targets, values, order)
 
     @staticmethod
-    def trace_path(dist, targets):
+    def trace_path(dist, targets, order="durl"):
         """Path mask and first step to one target per grid; see :func:`mazex.kernels.trace_path`."""
         from mazex.kernels import trace_path
 
-        return trace_path(dist, targets)
+        return trace_path(dist, targets, order)
 
     @staticmethod
     def heat_field(masked, source, alpha, iterations, active=None):
@@ -211,10 +213,15 @@ class GoalSelector(Plugin):
     - ``region_union``: keep old regions on reassignment (hedac).
     - ``idle_round_limit``: ``None`` ends a run after the first round in which no agent moved; an
       integer ``k`` ends it at the ``k``-th such round in total (hedac: 10).
+    - ``path_order``: the trace-back order the engine uses to plan this selector's moves.
     """
 
     kind: ClassVar[str] = "selector"
     mode: ClassVar[str] = "goal"
+    #: trace-back order of the engine's path planning: "durl" (the SPEC's down, up, right, left)
+    #: or "ulrd" (the smallest (row, col) predecessor, the reference's Dijkstra path); see
+    #: :data:`mazex.kernels.ops.TRACE_ORDERS`.
+    path_order: str = "durl"
     reselect_every_round: ClassVar[bool] = False
     distinct_goals: ClassVar[bool] = False
     region_union: ClassVar[bool] = False
@@ -378,4 +385,43 @@ def padded_cells(mask: np.ndarray) -> np.ndarray:
         start = np.concatenate([[0], np.cumsum(counts)[:-1]])
         slot = np.arange(len(idx)) - start[run]
         out[run, slot] = idx[:, 1:]
+    return out
+
+
+_SET_RANKS: dict = {}
+
+
+def set_order_rank(region: np.ndarray) -> np.ndarray:
+    """``(H, W)`` rank of each cell of ``region`` in CPython's iteration order of
+    ``set(row-major list of (row, col) tuples)``, the candidate order of the reference
+    implementation (which stored regions as ``list(set(...))``); cells outside rank last.
+    Cached per distinct region."""
+    key = (region.shape, region.tobytes())
+    rank = _SET_RANKS.get(key)
+    if rank is None:
+        h, w = region.shape
+        rank = np.full((h, w), h * w, dtype=np.int32)
+        cells = [(int(r), int(c)) for r, c in np.argwhere(region)]
+        for i, (r, c) in enumerate(list(set(cells))):
+            rank[r, c] = i
+        if len(_SET_RANKS) > 4096:
+            _SET_RANKS.clear()
+        _SET_RANKS[key] = rank
+    return rank
+
+
+def first_by_order(mask: np.ndarray, region: np.ndarray, tie_order: str = "row-major") -> np.ndarray:
+    """``(B, 2)`` the first True cell of ``mask`` per run: row-major, or in the reference's set
+    order of the run's ``region`` (``tie_order="set"``); ``-1`` rows where none."""
+    if tie_order == "row-major":
+        return first_rowmajor(mask)
+    if tie_order != "set":
+        raise ValueError(f"unknown tie order {tie_order!r}")
+    b = mask.shape[0]
+    out = np.full((b, 2), -1, dtype=np.int32)
+    big = np.iinfo(np.int32).max
+    for i in np.nonzero(mask.reshape(b, -1).any(axis=1))[0]:
+        rank = np.where(mask[i], set_order_rank(region[i]), big)
+        idx = int(rank.argmin())
+        out[i] = divmod(idx, mask.shape[2])
     return out

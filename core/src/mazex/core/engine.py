@@ -70,6 +70,7 @@ class State:
     active: np.ndarray       # (B,) bool still running
     completed: np.ndarray    # (B,) bool central map fully known
     coverage: list = field(default_factory=list)  # per round: (B,) float (nan once finished)
+    target: np.ndarray | None = None  # (B, H, W) bool interior cells that can ever be seen
     step_seconds: np.ndarray | None = None  # (B,) time attributed to agent steps
     total_seconds: np.ndarray | None = None  # (B,) time attributed to the run
 
@@ -114,6 +115,28 @@ class Engine:
             step_seconds=np.zeros(B), total_seconds=np.zeros(B),
         )
         self._rows = np.arange(B)
+        self.target = self.s.target = self._target_area()
+        self.target_cells = self.target.reshape(B, -1).sum(axis=1)
+
+    def _target_area(self) -> np.ndarray:
+        """``(B, H, W)`` interior cells an agent can ever see: those on a sensor ray from a free
+        cell reachable from some start. On generated mazes this is the whole interior; on real maps
+        it leaves out sealed pockets, which would otherwise keep a run going until the round cap."""
+        s = self.s
+        free = s.truth == FREE
+        reach = np.zeros_like(free)
+        for i in range(self.A):
+            reach |= self.kernels.bfs(free, s.pos[:, i]) >= 0
+        target = reach.copy()
+        from mazex.core.api import RAYS, _shift
+
+        for dr, dc in RAYS:
+            ray = reach
+            for _ in range(self.R):
+                ray = _shift(ray, -dr, -dc, False)
+                target |= ray
+                ray = ray & free
+        return target & self.interior[None]
 
     # ------------------------------------------------------------------ helpers
     def _call(self, fn, *args):
@@ -150,8 +173,9 @@ class Engine:
         return self.kernels.bfs(passable, src)
 
     def _coverage(self) -> np.ndarray:
-        inner = self.s.central[:, 1:-1, 1:-1]
-        return (inner != UNKNOWN).reshape(self.B, -1).mean(axis=1)
+        """``(B,)`` share of the target area known in the central map."""
+        known = (self.s.central != UNKNOWN) & self.target
+        return known.reshape(self.B, -1).sum(axis=1) / np.maximum(self.target_cells, 1)
 
     # ------------------------------------------------------------------ phases
     def start(self) -> None:
@@ -192,7 +216,8 @@ class Engine:
             t = self._tick("distance fields", t)
             reach = want & (dist[self._rows, goal[:, 0], goal[:, 1]] > 0)
             tgt = np.where(reach[:, None], goal, -1)
-            _, first = self.kernels.trace_sums(dist, tgt[:, None, :], np.zeros_like(dist))
+            _, first = self.kernels.trace_sums(dist, tgt[:, None, :], np.zeros_like(dist),
+                                               self.selector.path_order)
             nxt = np.where(reach[:, None], first[:, 0], here)
             t = self._tick("planning", t)
         else:
@@ -230,9 +255,10 @@ class Engine:
     def _reassign(self, active: np.ndarray) -> None:
         s = self.s
         labels = reg_mod.label_map(s.region, s.owner)
-        central_unknown = (s.central == UNKNOWN)
+        central_unknown = (s.central == UNKNOWN) & self.target
         for i in range(self.A):
-            empty = active & ~((s.known[:, i] == UNKNOWN) & s.region[:, i]).reshape(self.B, -1).any(axis=1)
+            open_cells = (s.known[:, i] == UNKNOWN) & s.region[:, i] & self.target
+            empty = active & ~open_cells.reshape(self.B, -1).any(axis=1)
             if not empty.any():
                 continue
             dist = self._dist_from(i, empty)
@@ -335,7 +361,7 @@ class Engine:
         s.idle_rounds[act & ~moved] += 1
         cov = self._coverage()
         s.coverage.append(np.where(act, cov, np.nan))
-        full = act & ((s.central[:, 1:-1, 1:-1] != UNKNOWN).reshape(self.B, -1).all(axis=1))
+        full = act & ~((s.central == UNKNOWN) & self.target).reshape(self.B, -1).any(axis=1)
         s.completed |= full
         stop = full.copy()
         limit = self.selector.idle_round_limit

@@ -19,12 +19,16 @@ def _first_round_at(curve: list[float], level: float) -> int | None:
 def run_metrics(state, b: int, agents: int, time_formula: str = "paper") -> dict:
     """Metrics of run ``b`` of a finished batch ``state`` (:class:`mazex.core.engine.State`).
 
+    Cell counts are over the target area (``state.target``): the interior cells that some agent
+    can see, which is the whole interior on generated mazes.
+
     :param time_formula: ``"paper"``: ``exploration_time`` = mean agent-step time x rounds (the
         paper's equation); ``"total"``: the run's whole compute time.
     """
-    central = state.central[b, 1:-1, 1:-1]
-    truth = state.truth[b, 1:-1, 1:-1]
-    interior = central.size
+    area = state.target[b]  # the interior cells that can be seen (all of them on generated mazes)
+    central = state.central[b][area]
+    truth = state.truth[b][area]
+    interior = max(int(area.sum()), 1)
     known_mask = central != UNKNOWN
     known = int(known_mask.sum())
     cost = int(state.moves[b].sum())
@@ -32,7 +36,7 @@ def run_metrics(state, b: int, agents: int, time_formula: str = "paper") -> dict
     errors = int((as_map != truth).sum())
     rounds = int(state.rounds[b])
     curve = [float(c[b]) for c in state.coverage[:rounds]]
-    per_agent_known = (state.known[b, :, 1:-1, 1:-1] != UNKNOWN).reshape(agents, -1).sum(axis=1)
+    per_agent_known = ((state.known[b] != UNKNOWN) & area[None]).reshape(agents, -1).sum(axis=1)
     step_s = float(state.step_seconds[b])
     mean_step = step_s / (rounds * agents) if rounds else 0.0
     exploration_time = mean_step * rounds if time_formula == "paper" else float(state.total_seconds[b])

@@ -68,14 +68,14 @@ def _build():
                                 tail += 1
 
     @ti.func
-    def _step_back(dist: ti.template(), n, r, c, h, w):
+    def _step_back(dist: ti.template(), order: ti.template(), n, r, c, h, w):
         d = dist[n, r, c]
         nr = -1
         nc = -1
         found = 0
-        for k in ti.static(range(4)):
-            rr = r + _dr(k)
-            cc = c + _dc(k)
+        for k in range(4):
+            rr = r + order[k, 0]
+            cc = c + order[k, 1]
             if found == 0 and 0 <= rr < h and 0 <= cc < w:
                 if dist[n, rr, cc] == d - 1:
                     nr = rr
@@ -90,6 +90,7 @@ def _build():
         values: i32_3,
         sums: ti.types.ndarray(dtype=ti.i64, ndim=2),
         first: ti.types.ndarray(dtype=ti.i32, ndim=3),
+        order: i32_2,
     ):
         n_runs = targets.shape[0]
         n_targets = targets.shape[1]
@@ -109,14 +110,14 @@ def _build():
                     while dist[n, r, c] > 0:
                         fr = r
                         fc = c
-                        r, c = _step_back(dist, n, r, c, h, w)
+                        r, c = _step_back(dist, order, n, r, c, h, w)
                         total += ti.cast(values[n, r, c], ti.i64)
                     sums[n, j] = total
                     first[n, j, 0] = fr
                     first[n, j, 1] = fc
 
     @ti.kernel
-    def trace_path_k(dist: i32_3, targets: i32_2, path: i8, first: i32_2):
+    def trace_path_k(dist: i32_3, targets: i32_2, path: i8, first: i32_2, order: i32_2):
         n_runs = dist.shape[0]
         h = dist.shape[1]
         w = dist.shape[2]
@@ -135,7 +136,7 @@ def _build():
                     while dist[n, r, c] > 0:
                         fr = r
                         fc = c
-                        r, c = _step_back(dist, n, r, c, h, w)
+                        r, c = _step_back(dist, order, n, r, c, h, w)
                         path[n, r, c] = ti.cast(1, ti.i8)
                     first[n, 0] = fr
                     first[n, 1] = fc
@@ -237,6 +238,24 @@ def _c(a, dtype):
     return np.ascontiguousarray(a, dtype=dtype)
 
 
+#: Trace-back orders: the SPEC's (down, up, right, left) and the reference nearest-frontier's
+#: Dijkstra parent rule, which amounts to the smallest (row, col) predecessor (up, left, right, down).
+TRACE_ORDERS = {
+    "durl": ((1, 0), (-1, 0), (0, 1), (0, -1)),
+    "ulrd": ((-1, 0), (0, -1), (0, 1), (1, 0)),
+}
+
+
+def _order(order) -> np.ndarray:
+    if isinstance(order, str):
+        try:
+            order = TRACE_ORDERS[order]
+        except KeyError:
+            raise ValueError(f"unknown trace order {order!r} (valid: {', '.join(TRACE_ORDERS)})") from None
+    arr = np.ascontiguousarray(order, dtype=np.int32).reshape(4, 2)
+    return arr
+
+
 def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
     """Breadth-first (wavefront) distances for a batch of grids.
 
@@ -255,7 +274,7 @@ def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
     return dist
 
 
-def trace_sums(dist: np.ndarray, targets: np.ndarray, values: np.ndarray):
+def trace_sums(dist: np.ndarray, targets: np.ndarray, values: np.ndarray, order="durl"):
     """Trace shortest paths back from several targets per grid and sum a field along each.
 
     The trace starts at the target and repeatedly steps to the first neighbour (down, up, right,
@@ -264,6 +283,8 @@ def trace_sums(dist: np.ndarray, targets: np.ndarray, values: np.ndarray):
     :param dist: ``(N, H, W)`` distances from :func:`bfs`.
     :param targets: ``(N, K, 2)`` target cells; a row below 0 is skipped.
     :param values: ``(N, H, W)`` integer field summed over every path cell, both ends included.
+    :param order: the neighbour order of the trace-back: a key of :data:`TRACE_ORDERS` or four
+        ``(dr, dc)`` steps (default the SPEC's down, up, right, left).
     :returns: ``(sums (N, K) int64, first (N, K, 2) int32)``: the sums (0 when unreachable) and the
         first step from the source towards each target (the target itself when adjacent, the source
         when the target is the source, ``-1`` when unreachable).
@@ -275,15 +296,16 @@ def trace_sums(dist: np.ndarray, targets: np.ndarray, values: np.ndarray):
     sums = np.zeros((n, kk), dtype=np.int64)
     first = np.full((n, kk, 2), -1, dtype=np.int32)
     if n and kk:
-        k["trace_sums"](dist, targets, _c(values, np.int32), sums, first)
+        k["trace_sums"](dist, targets, _c(values, np.int32), sums, first, _order(order))
     return sums, first
 
 
-def trace_path(dist: np.ndarray, targets: np.ndarray):
+def trace_path(dist: np.ndarray, targets: np.ndarray, order="durl"):
     """Mark the traced-back shortest path to one target per grid.
 
     :param dist: ``(N, H, W)`` distances from :func:`bfs`.
     :param targets: ``(N, 2)`` target per grid; a row below 0 gives an empty path.
+    :param order: the neighbour order of the trace-back (see :func:`trace_sums`).
     :returns: ``(path (N, H, W) bool, first (N, 2) int32)``: path cells (both ends) and first step.
     """
     k = _build()
@@ -292,7 +314,7 @@ def trace_path(dist: np.ndarray, targets: np.ndarray):
     path = np.zeros((n, h, w), dtype=np.int8)
     first = np.full((n, 2), -1, dtype=np.int32)
     if n:
-        k["trace_path"](dist, _c(targets, np.int32).reshape(n, 2), path, first)
+        k["trace_path"](dist, _c(targets, np.int32).reshape(n, 2), path, first, _order(order))
     return path.astype(bool), first
 
 

@@ -32,7 +32,7 @@ def bfs_ref(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
     return dist
 
 
-def trace_ref(dist2d: np.ndarray, target) -> list[tuple[int, int]]:
+def trace_ref(dist2d: np.ndarray, target, order=NEIGHBOURS) -> list[tuple[int, int]]:
     """Cells of the traced-back path from ``target`` to the source (target first); [] if unreachable."""
     h, w = dist2d.shape
     r, c = (int(v) for v in target)
@@ -41,7 +41,7 @@ def trace_ref(dist2d: np.ndarray, target) -> list[tuple[int, int]]:
     path = [(r, c)]
     while dist2d[r, c] > 0:
         d = dist2d[r, c]
-        for dr, dc in NEIGHBOURS:
+        for dr, dc in order:
             rr, cc = r + dr, c + dc
             if 0 <= rr < h and 0 <= cc < w and dist2d[rr, cc] == d - 1:
                 r, c = rr, cc
@@ -50,13 +50,13 @@ def trace_ref(dist2d: np.ndarray, target) -> list[tuple[int, int]]:
     return path
 
 
-def trace_sums_ref(dist, targets, values):
+def trace_sums_ref(dist, targets, values, order=NEIGHBOURS):
     n, k = targets.shape[:2]
     sums = np.zeros((n, k), dtype=np.int64)
     first = np.full((n, k, 2), -1, dtype=np.int32)
     for i in range(n):
         for j in range(k):
-            path = trace_ref(dist[i], targets[i, j])
+            path = trace_ref(dist[i], targets[i, j], order)
             if not path:
                 continue
             sums[i, j] = sum(int(values[i, r, c]) for r, c in path)

@@ -1,18 +1,40 @@
-"""The ``nf`` (nearest-frontier) goal selector: the nearest candidate, first row-major on ties."""
+"""The ``nf`` (nearest-frontier) goal selector: the nearest candidate by path length.
+
+The reference's nearest-frontier differs from the SPEC's generic rules in two tie-breaks, which
+its published figures depend on (the SPEC's rules explore about 5% faster with one agent): it plans
+its moves with a Dijkstra path whose trace-back takes the smallest (row, col) predecessor
+(``path_order="ulrd"``), and it takes the first nearest candidate in the order of its region list,
+which the reference stored as ``list(set(...))`` (``tie_order="set"``). Both are parameters;
+``path_order=durl tie_order=row-major`` gives the SPEC's rules.
+"""
 
 import numpy as np
 
-from mazex.core import GoalSelector, hookimpl
-from mazex.core.api import nearest_candidates, first_rowmajor, with_fallback
+from mazex.core import GoalSelector, Param, hookimpl
+from mazex.core.api import first_by_order, nearest_candidates, with_fallback
+
+TIE_ORDERS = ("set", "row-major")
+PATH_ORDERS = ("ulrd", "durl")
 
 
 class NearestFrontier(GoalSelector):
     name = "nf"
     aliases = ("nearest-frontier",)
-    summary = "nearest unknown cell of the region by path length; ties first in row-major order"
+    summary = "nearest unknown cell of the region by path length"
+    params_spec = (
+        Param("tie_order", "set", str, "order among equally near candidates: set (reference) or row-major (SPEC)",
+              check=lambda v: v in TIE_ORDERS, check_doc="one of " + ", ".join(TIE_ORDERS)),
+        Param("path_order", "ulrd", str, "trace-back order of its moves: ulrd (reference Dijkstra) or durl (SPEC)",
+              check=lambda v: v in PATH_ORDERS, check_doc="one of " + ", ".join(PATH_ORDERS)),
+    )
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.path_order = self.params["path_order"]
 
     def select(self, ctx) -> np.ndarray:
-        return with_fallback(first_rowmajor(nearest_candidates(ctx)), ctx.pos, ctx.agent)
+        near = nearest_candidates(ctx)
+        return with_fallback(first_by_order(near, ctx.region, self.params["tie_order"]), ctx.pos, ctx.agent)
 
 
 @hookimpl
