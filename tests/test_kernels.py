@@ -99,3 +99,66 @@ def test_broadcast_matches_reference():
 def test_broadcast_rejects_non_int8():
     with pytest.raises(TypeError):
         broadcast_exchange(np.zeros((1, 2, 3, 3), dtype=np.int32), np.zeros((1, 2, 2)), 3)
+
+
+def test_trace_order_ulrd_takes_the_smallest_predecessor():
+    d = bfs(np.ones((1, 3, 3), dtype=np.int8), np.array([[2, 2]]))
+    p_spec, f_spec = trace_path(d, np.array([[0, 0]]))              # down, up, right, left
+    p_ref, f_ref = trace_path(d, np.array([[0, 0]]), order="ulrd")  # up, left, right, down
+    assert {tuple(x) for x in np.argwhere(p_spec[0])} == {(0, 0), (1, 0), (2, 0), (2, 1), (2, 2)}
+    assert {tuple(x) for x in np.argwhere(p_ref[0])} == {(0, 0), (0, 1), (0, 2), (1, 2), (2, 2)}
+    assert tuple(f_spec[0]) == (2, 1) and tuple(f_ref[0]) == (1, 2)
+    rng = np.random.default_rng(5)
+    passable = (rng.random((4, 9, 9)) > 0.25).astype(np.int8)
+    src = np.array([[4, 4]] * 4)
+    dist = bfs(passable, src)
+    tg = np.stack([rng.integers(0, 9, (4, 6)), rng.integers(0, 9, (4, 6))], 2)
+    order = ((-1, 0), (0, -1), (0, 1), (1, 0))
+    s1, f1 = trace_sums(dist, tg, np.ones((4, 9, 9)), order="ulrd")
+    s2, f2 = ref.trace_sums_ref(dist, tg, np.ones((4, 9, 9)), order)
+    assert np.array_equal(s1, s2) and np.array_equal(f1, f2)
+
+
+@pytest.mark.parametrize("view_range", [1, 2, 3])
+def test_unex_kernel_matches_references(view_range):
+    from mazex.core.api import unex as unex_numpy
+    from mazex.kernels import unex
+
+    rng = np.random.default_rng(view_range)
+    known = rng.integers(-1, 3, (3, 9, 11)).astype(np.int8)
+    assert np.array_equal(unex(known, view_range), ref.unex_ref(known, view_range))
+    assert np.array_equal(unex_numpy(known, view_range), ref.unex_ref(known, view_range))
+
+
+def test_group_merge_matches_reference():
+    from mazex.kernels import group_merge
+
+    rng = np.random.default_rng(3)
+    known = rng.integers(-1, 3, (4, 4, 7, 8)).astype(np.int8)
+    pos = np.stack([rng.integers(0, 7, (4, 4)), rng.integers(0, 8, (4, 4))], 2)
+    members = rng.random((4, 4)) < 0.6
+    members[:, 2] = [True, True, False, True]
+    a, b = known.copy(), known.copy()
+    group_merge(a, members, pos, 2)
+    ref.group_merge_ref(b, members, pos, 2)
+    assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("limit", [None, 0, 2])
+@pytest.mark.parametrize("order", ["durl", "ulrd"])
+def test_plan_matches_reference(limit, order):
+    from mazex.kernels import plan
+    from mazex.kernels.ops import TRACE_ORDERS
+
+    rng = np.random.default_rng(11)
+    n, a, h, w = 8, 3, 10, 12
+    known = rng.choice(np.array([-1, 0, 0, 1, 2], dtype=np.int8), size=(n, a, h, w))
+    steps = rng.integers(0, 4, (n, a, h, w)).astype(np.int32)
+    pos = np.stack([rng.integers(0, h, (n, a)), rng.integers(0, w, (n, a))], 2).astype(np.int32)
+    goal = np.stack([rng.integers(0, h, (n, a)), rng.integers(0, w, (n, a))], 2).astype(np.int32)
+    goal[0, 1] = pos[0, 1]
+    active = np.ones(n, dtype=bool)
+    active[3] = False
+    got = plan(known, steps, pos, goal, 1, limit, active, order)
+    want = ref.plan_ref(known, steps, pos, goal, 1, limit, active, TRACE_ORDERS[order])
+    assert np.array_equal(got, want)

@@ -31,6 +31,18 @@ def test_nf_nearest_then_row_major(registry):
     assert goal_of(registry, "nearest-frontier", goal_ctx(CROSS, [[2, 3]])) == (1, 3)
 
 
+def test_tie_order_set_is_python_set_order_of_the_region(registry):
+    region = np.ones(CROSS.shape, bool)
+    region[1, 3] = region[3, 3] = False  # left with (2,1) and (2,5), both at distance 2
+    order = list(set((int(r), int(c)) for r, c in np.argwhere(region)))
+    expected = min([(2, 1), (2, 5)], key=order.index)
+    assert expected == (2, 5)  # CPython's order for this region; row-major would say (2,1)
+    for name in ("nf", "cu-mnm", "cu-lvp", "cu-bso"):
+        ctx = goal_ctx(CROSS, [[2, 3]], region=region)
+        assert goal_of(registry, name, ctx) == expected, name
+        assert goal_of(registry, name, ctx, tie_order="row-major") == (2, 1), name
+
+
 def test_nf_uses_path_length_not_manhattan(registry):
     k = known_from("""
         #######

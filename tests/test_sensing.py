@@ -1,16 +1,18 @@
-"""Sensing on hand-built maps (SPEC section 3)."""
+"""Sensing on hand-built maps (SPEC section 3), and the sensing kernel against its reference."""
 
 import numpy as np
+import pytest
 
-from mazex.core.sensing import sense
+from mazex.kernels import sense
+from mazex.kernels.reference import sense_ref
 
 from conftest import grid_from
 
 
 def seen_after(grid, pos, r=2):
-    known = np.full((1,) + grid.shape, -1, dtype=np.int8)
-    sense(known, grid[None], np.array([pos]), r, np.array([True]))
-    return known[0]
+    known = np.full((1, 1) + grid.shape, -1, dtype=np.int8)
+    sense(known, grid[None], np.array([[pos]]), 0, r, np.array([True]))
+    return known[0, 0]
 
 
 def test_rays_stop_at_walls_and_diagonals_pass_beside_walls():
@@ -23,7 +25,7 @@ def test_rays_stop_at_walls_and_diagonals_pass_beside_walls():
         #.....#
         #######
     """)
-    k = seen_after(g, (3, 3 - 1))  # agent at (3, 2): wall right of it at (3, 3)
+    k = seen_after(g, (3, 2))  # wall right of the agent at (3, 3), wall above at (2, 2)
     assert k[3, 2] == 0
     assert k[3, 3] == 1 and k[3, 4] == -1          # east ray stops at the wall
     assert k[2, 2] == 1 and k[1, 2] == -1          # north ray stops at the wall at (2, 2)
@@ -47,3 +49,16 @@ def test_view_range_one_sees_at_most_eight():
     g = np.zeros((5, 5), dtype=np.int8)
     k = seen_after(g, (2, 2), r=1)
     assert (k != -1).sum() == 9
+
+
+@pytest.mark.parametrize("view_range", [1, 2, 4])
+def test_kernel_matches_reference(view_range):
+    rng = np.random.default_rng(view_range)
+    truth = (rng.random((5, 12, 10)) < 0.3).astype(np.int8)
+    known = rng.integers(-1, 3, (5, 3, 12, 10)).astype(np.int8)
+    pos = np.stack([rng.integers(0, 12, (5, 3)), rng.integers(0, 10, (5, 3))], 2)
+    active = np.array([1, 1, 0, 1, 1], dtype=bool)
+    a, b = known.copy(), known.copy()
+    sense(a, truth, pos, 1, view_range, active)
+    sense_ref(b, truth, pos, 1, view_range, active)
+    assert np.array_equal(a, b)

@@ -16,6 +16,7 @@ from typer.core import TyperGroup
 
 from mazex.core import ExperimentConfig, ExploreError, ModelOptions, PluginError
 from mazex.core.experiment import default_selector, run_batch
+from mazex.core.maps import load_map, map_config, map_factory, parse_starts
 from mazex.core.plugins import default_registry
 
 
@@ -91,9 +92,10 @@ SUMMARY_KEYS = (
 def summary(row: dict) -> str:
     """The readable summary ``explore run`` prints."""
     params = ", ".join(f"{k}={_fmt(v)}" for k, v in row["params"].items())
+    where = (f"map {row['map']} ({row['rows']}x{row['cols']})" if row.get("map") else
+             f"{row['rows']}x{row['cols']} maze, obstacle_prob {row['obstacle_prob']}")
     head = (f"{row['selector']}{' (' + params + ')' if params else ''} | partitioner {row['partitioner']}"
-            f" | comm {row['comm']} | {row['agents']} agents | {row['rows']}x{row['cols']} maze,"
-            f" obstacle_prob {row['obstacle_prob']} | seed {row['seed']}")
+            f" | comm {row['comm']} | {row['agents']} agents | {where} | seed {row['seed']}")
     lines = [head]
     width = max(len(k) for k in SUMMARY_KEYS)
     for key in SUMMARY_KEYS:
@@ -116,11 +118,16 @@ def run(
     revisit_limit: Annotated[int, typer.Option(help="anti-revisit threshold; -1 switches it off")] = 4,
     round_cap: Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="print exactly one JSON object")] = False,
+    map_path: Annotated[Optional[str], typer.Option(
+        "--map", help="run on a map file (.map MovingAI, .yaml ROS, .txt, .png) instead of a generated maze")] = None,
+    starts: Annotated[Optional[str], typer.Option(
+        help="fixed starts 'r,c;r,c' on the --map grid as run (default: random per seed)")] = None,
+    animate: Annotated[Optional[str], typer.Option(help="also write an animated GIF of the run")] = None,
 ) -> None:
     """Run one exploration and print its metrics."""
     if agents < 1:
         raise ExploreError(f"agents must be at least 1, got {agents}")
-    if size < 5:
+    if size < 5 and map_path is None:
         raise ExploreError(f"size must be at least 5, got {size}")
     if not (0.0 <= obstacle_prob <= 1.0) or math.isnan(obstacle_prob):
         raise ExploreError(f"obstacle probability must be in [0, 1], got {obstacle_prob}")
@@ -135,11 +142,31 @@ def run(
                              revisit_limit=None if revisit_limit < 0 else revisit_limit,
                              round_cap=round_cap or None),
     )
-    row = run_batch(config, [seed])[0]
+    factory, spec = None, None
+    if map_path is not None:
+        spec = load_map(map_path)
+        fixed = parse_starts(starts) if starts is not None else None
+        factory = map_factory(spec, agents, fixed)
+        config = map_config(config, spec)
+        for note in spec.notes:
+            typer.echo(f"note: map {spec.name}: {note}", err=True)
+    elif starts is not None:
+        raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
+    frames = None
+    if animate is not None:
+        from mazex.core.animate import run_animated
+
+        row, frames = run_animated(config, seed, animate, maze_factory=factory)
+    else:
+        row = run_batch(config, [seed], maze_factory=factory)[0]
+    if spec is not None:
+        row["map"] = spec.name
     if as_json:
         typer.echo(json.dumps(row))
     else:
         typer.echo(summary(row))
+        if frames is not None:
+            typer.echo(f"  animation {animate} ({frames} frames)")
 
 
 @app.command()
@@ -166,6 +193,8 @@ def plugins(as_json: Annotated[bool, typer.Option("--json", help="print JSON")] 
                    f"{'  params: ' + params if params else ''}")
         if r["summary"]:
             typer.echo(f"{'':<12} {r['summary']}")
+
+
 
 
 def main() -> None:

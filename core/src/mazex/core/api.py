@@ -157,7 +157,13 @@ class MoveContext:
 
 
 class Kernels:
-    """Batched helpers the core lends to plugins (all take and return numpy arrays)."""
+    """Batched helpers the core lends to plugins (all take and return numpy arrays).
+
+    :param profile: optional dict; the heat-field kernel adds its seconds under ``"heat field"``.
+    """
+
+    def __init__(self, profile: dict | None = None) -> None:
+        self.profile = profile
 
     @staticmethod
     def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
@@ -180,12 +186,17 @@ class Kernels:
 
         return trace_path(dist, targets, order)
 
-    @staticmethod
-    def heat_field(masked, source, alpha, iterations, active=None):
+    def heat_field(self, masked, source, alpha, iterations, active=None):
         """HEDAC heat field; see :func:`mazex.kernels.heat_field`."""
+        import time
+
         from mazex.kernels import heat_field
 
-        return heat_field(masked, source, alpha, iterations, active)
+        t0 = time.perf_counter()
+        out = heat_field(masked, source, alpha, iterations, active)
+        if self.profile is not None:
+            self.profile["heat field"] = self.profile.get("heat field", 0.0) + time.perf_counter() - t0
+        return out
 
     @staticmethod
     def planning_passable(known: np.ndarray) -> np.ndarray:
@@ -195,8 +206,11 @@ class Kernels:
     @staticmethod
     def unex(known: np.ndarray, view_range: int) -> np.ndarray:
         """``(B, H, W)`` count of unknown cells on the 8 sensor rays of length ``view_range`` from
-        each cell; a ray stops at a known wall or agent cell and at the grid edge."""
-        return unex(known, view_range)
+        each cell; a ray stops at a known wall or agent cell and at the grid edge (a Taichi kernel;
+        :func:`unex` is its numpy twin)."""
+        from mazex.kernels import unex as unex_kernel
+
+        return unex_kernel(known, view_range)
 
 
 # --------------------------------------------------------------------------- plugin kinds
@@ -425,3 +439,26 @@ def first_by_order(mask: np.ndarray, region: np.ndarray, tie_order: str = "row-m
         idx = int(rank.argmin())
         out[i] = divmod(idx, mask.shape[2])
     return out
+
+
+TIE_ORDERS = ("set", "row-major")
+
+#: The shared ``tie_order`` parameter of the built-in frontier selectors. The reference took the
+#: first best candidate in the order of its region list, which it stored as ``list(set(...))``
+#: (CPython's set order, ``"set"``, the default); the SPEC says row-major (``"row-major"``).
+TIE_ORDER_PARAM = Param(
+    "tie_order", "set", str,
+    "order among equally good candidates: set (the reference's region-list order) or row-major (SPEC)",
+    check=lambda v: v in TIE_ORDERS, check_doc="one of " + ", ".join(TIE_ORDERS),
+)
+
+
+def best_by_order(score: np.ndarray, mask: np.ndarray, region: np.ndarray, tie_order: str,
+                  maximise: bool = True) -> np.ndarray:
+    """``(B, 2)`` the best-scoring cell of ``mask`` per run, ties broken by ``tie_order`` (see
+    :func:`first_by_order`); ``-1`` rows where ``mask`` is empty."""
+    fill = -np.inf if maximise else np.inf
+    best = np.where(mask, score, fill)
+    flat = best.reshape(best.shape[0], -1)
+    target = flat.max(axis=1) if maximise else flat.min(axis=1)
+    return first_by_order(mask & (best == target[:, None, None]), region, tie_order)

@@ -16,6 +16,7 @@ import numpy as np
 
 from mazex.core import regions as reg_mod
 from mazex.core.api import (
+    _shift,
     AGENT,
     FREE,
     UNKNOWN,
@@ -29,7 +30,7 @@ from mazex.core.api import (
     first_rowmajor,
 )
 from mazex.core.errors import PluginError
-from mazex.core.sensing import sense
+from mazex.kernels import group_merge, plan, sense
 
 _BIG = np.iinfo(np.int32).max
 _NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
@@ -43,12 +44,17 @@ class ModelOptions:
     :param revisit_limit: anti-revisit threshold (SPEC 4.1); ``None`` switches the rule off.
     :param round_cap: rounds before a run is stopped as incomplete; ``None`` is ``10*rows*cols``.
     :param stop_when_idle: end frontier runs after a round in which no agent moved (SPEC 4).
+    :param start_reselect: in the first goal pick every group member not yet served re-selects,
+        even if it already holds an unknown goal, and only served members' goals are withheld by the
+        distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
+        own pass on its second-best cell).
     """
 
     view_range: int = 2
     revisit_limit: int | None = 4
     round_cap: int | None = None
     stop_when_idle: bool = True
+    start_reselect: bool = True
 
 
 @dataclass
@@ -89,8 +95,9 @@ class Engine:
         self.options = options
         self.R = options.view_range
         self.round_cap = options.round_cap or 10 * self.H * self.W
-        self.kernels = Kernels()
         self.profile = defaultdict(float) if profile else None
+        self.kernels = Kernels(self.profile)
+        self._inner_seen = 0.0
         self.interior = np.zeros((self.H, self.W), dtype=bool)
         self.interior[1:-1, 1:-1] = True
         self.comm.setup(self.H, self.W)
@@ -119,23 +126,20 @@ class Engine:
         self.target_cells = self.target.reshape(B, -1).sum(axis=1)
 
     def _target_area(self) -> np.ndarray:
-        """``(B, H, W)`` interior cells an agent can ever see: those on a sensor ray from a free
-        cell reachable from some start. On generated mazes this is the whole interior; on real maps
-        it leaves out sealed pockets, which would otherwise keep a run going until the round cap."""
+        """``(B, H, W)`` the interior cells a run must know to complete: the free cells reachable
+        from some start and their 4-neighbours (cells an agent standing next to them always sees,
+        and the only unknown cells a goal can lead to). On generated mazes, where every free cell
+        is reachable and every cell has a free 4-neighbour, this is the whole interior; on real
+        maps it leaves out sealed pockets and cells only ever visible diagonally, which would
+        otherwise keep a run from completing."""
         s = self.s
         free = s.truth == FREE
         reach = np.zeros_like(free)
         for i in range(self.A):
             reach |= self.kernels.bfs(free, s.pos[:, i]) >= 0
         target = reach.copy()
-        from mazex.core.api import RAYS, _shift
-
-        for dr, dc in RAYS:
-            ray = reach
-            for _ in range(self.R):
-                ray = _shift(ray, -dr, -dc, False)
-                target |= ray
-                ray = ray & free
+        for dr, dc in _NEIGH:
+            target |= _shift(reach, dr, dc, False)
         return target & self.interior[None]
 
     # ------------------------------------------------------------------ helpers
@@ -148,9 +152,13 @@ class Engine:
             raise PluginError(f"{label} raised {type(exc).__name__}: {exc}") from exc
 
     def _tick(self, phase: str, t0: float) -> float:
+        """Add the time since ``t0`` to ``phase`` (less any heat-field kernel time spent inside,
+        which the kernels record as their own phase) and return the new start."""
         t1 = time.perf_counter()
         if self.profile is not None:
-            self.profile[phase] += t1 - t0
+            inner = self.profile.get("heat field", 0.0)
+            self.profile[phase] += (t1 - t0) - (inner - self._inner_seen)
+            self._inner_seen = inner
         return t1
 
     def _push(self, i: int, active: np.ndarray) -> None:
@@ -184,7 +192,7 @@ class Engine:
         s = self.s
         t = time.perf_counter()
         for i in range(self.A):
-            sense(s.known[:, i], s.truth, s.pos[:, i], self.R, s.active)
+            sense(s.known, s.truth, s.pos, i, self.R, s.active)
         t = self._tick("sensing", t)
         inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
         self._call(self.partitioner.merge, s.region, inr, s.active)
@@ -196,31 +204,24 @@ class Engine:
         self._reassign(s.active)
         t = self._tick("regions", t)
         if self.selector.mode == "goal":
-            self._goal_update(s.active, initial=True)
-        self._tick("selection", t)
+            self._goal_update(s.active, initial=True)  # times its own phases
 
     def agent_step(self, i: int) -> np.ndarray:
         """Agent ``i``'s step in every active run; returns ``(B,)`` bool moved."""
         s = self.s
         act = s.active
         t = time.perf_counter()
-        if self.options.revisit_limit is not None and self.A > 1:
-            blocked = s.steps_off[:, i] > self.options.revisit_limit
-        else:
-            blocked = np.zeros((self.B, self.H, self.W), dtype=bool)
+        limit = self.options.revisit_limit if self.A > 1 else None
         here = s.pos[:, i].copy()
         if self.selector.mode == "goal":
-            goal = s.goal[:, i]
-            want = act & np.any(goal != here, axis=1)
-            dist = self._dist_from(i, want, blocked)
-            t = self._tick("distance fields", t)
-            reach = want & (dist[self._rows, goal[:, 0], goal[:, 1]] > 0)
-            tgt = np.where(reach[:, None], goal, -1)
-            _, first = self.kernels.trace_sums(dist, tgt[:, None, :], np.zeros_like(dist),
-                                               self.selector.path_order)
-            nxt = np.where(reach[:, None], first[:, 0], here)
+            # BFS to the goal and trace-back in one kernel launch over the batch
+            nxt = plan(s.known, s.steps_off, s.pos, s.goal, i, limit, act, self.selector.path_order)
             t = self._tick("planning", t)
         else:
+            if limit is not None:
+                blocked = s.steps_off[:, i] > limit
+            else:
+                blocked = np.zeros((self.B, self.H, self.W), dtype=bool)
             ctx = MoveContext(agent=i, need=act.copy(), known=s.known[:, i], region=s.region[:, i],
                               pos=s.pos, blocked=blocked, view_range=self.R, kernels=self.kernels)
             nxt = np.asarray(self._call(self.selector.next_cells, ctx), dtype=np.int32)
@@ -245,7 +246,7 @@ class Engine:
             stuck = act & ~np.any(nxt != here, axis=1)
             s.steps_off[stuck, i] = 0
         t = self._tick("moves", t)
-        sense(s.known[:, i], s.truth, s.pos[:, i], self.R, act)
+        sense(s.known, s.truth, s.pos, i, self.R, act)
         t = self._tick("sensing", t)
         self._exchange(act)
         self._push(i, act)
@@ -282,37 +283,32 @@ class Engine:
         inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
         served = np.zeros((B, A), dtype=bool)
         distinct = bool(self.selector.distinct_goals)
+        start_quirk = initial and self.options.start_reselect
         for i in range(A):
+            t = time.perf_counter()
             memb = inr[:, i, :] & active[:, None]
             memb[:, i] = active
             mult = memb.astype(np.int64)
             mult[:, i] += active
-            merged = s.known[:, i].copy()
-            for k in range(A):
-                if k == i:
-                    continue
-                m = memb[:, k][:, None, None] & (merged == UNKNOWN)
-                np.copyto(merged, s.known[:, k], where=m)
-            # the merged map forgets agent marks and marks only the group's members (reference)
-            merged[merged == AGENT] = FREE
-            for k in range(A):
-                rows = np.nonzero(memb[:, k])[0]
-                merged[rows, s.pos[rows, k, 0], s.pos[rows, k, 1]] = AGENT
-            for k in range(A):
-                rows = memb[:, k]
-                s.known[rows, k] = merged[rows]
+            # merge the group's maps into every member's (agent marks: members only), one launch
+            group_merge(s.known, memb, s.pos, i)
+            merged = s.known[:, i]
+            self._tick("group maps", t)
             if distinct:
                 unknown_count = (merged == UNKNOWN).reshape(B, -1).sum(axis=1)
                 use = active & (unknown_count >= mult.sum(axis=1))
                 taken = np.zeros((B, self.H, self.W), dtype=bool)
                 for k in range(A):
-                    rows = np.nonzero(use & memb[:, k])[0]
+                    holds = use & memb[:, k]
+                    if start_quirk:  # at the start only served members' goals are held
+                        holds &= served[:, k]
+                    rows = np.nonzero(holds)[0]
                     taken[rows, s.goal[rows, k, 0], s.goal[rows, k, 1]] = True
             for slot in [i] + list(range(A)):
                 in_group = memb[:, slot]
                 g = s.goal[:, slot]
                 goal_known = s.known[self._rows, slot, g[:, 0], g[:, 1]] != UNKNOWN
-                if self.selector.reselect_every_round:
+                if self.selector.reselect_every_round or start_quirk:
                     need = in_group & ~served[:, slot]
                 else:
                     need = in_group & ~served[:, slot] & goal_known
@@ -355,8 +351,7 @@ class Engine:
         self._reassign(act)
         t = self._tick("regions", t)
         if self.selector.mode == "goal":
-            self._goal_update(act)
-        self._tick("selection", t)
+            self._goal_update(act)  # times its own phases
         s.rounds[act] += 1
         s.idle_rounds[act & ~moved] += 1
         cov = self._coverage()

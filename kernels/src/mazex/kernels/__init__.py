@@ -9,14 +9,22 @@ from mazex.kernels.runtime import ensure_init, is_initialised, sync
 from mazex.kernels.ops import (
     bfs,
     broadcast_exchange,
+    group_merge,
     heat_field,
+    plan,
+    sense,
     trace_path,
     trace_sums,
+    unex,
 )
 
 __all__ = [
     "bfs",
     "broadcast_exchange",
+    "group_merge",
+    "plan",
+    "sense",
+    "unex",
     "ensure_init",
     "heat_field",
     "is_initialised",

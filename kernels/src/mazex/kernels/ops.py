@@ -224,12 +224,170 @@ def _build():
                                 count += 1
                 pairs[n] = count
 
+    @ti.kernel
+    def unex_k(known: i8, view_range: ti.i32, out: i32_3):
+        n_runs = known.shape[0]
+        h = known.shape[1]
+        w = known.shape[2]
+        for n, r, c in ti.ndrange(n_runs, h, w):
+            count = 0
+            for d in ti.static(range(8)):
+                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+                alive = 1
+                for k in range(1, view_range + 1):
+                    if alive == 1:
+                        rr = r + k * dr
+                        cc = c + k * dc
+                        if 0 <= rr < h and 0 <= cc < w:
+                            v = known[n, rr, cc]
+                            if v == -1:
+                                count += 1
+                            elif v == 1 or v == 2:
+                                alive = 0
+                        else:
+                            alive = 0
+            out[n, r, c] = count
+
+    @ti.kernel
+    def sense_k(
+        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
+        truth: i8,
+        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
+        agent: ti.i32,
+        view_range: ti.i32,
+        active: ti.types.ndarray(dtype=ti.i8, ndim=1),
+    ):
+        n_runs = known.shape[0]
+        h = known.shape[2]
+        w = known.shape[3]
+        for n in range(n_runs):
+            if active[n] != 0:
+                r0 = pos[n, agent, 0]
+                c0 = pos[n, agent, 1]
+                known[n, agent, r0, c0] = ti.cast(0, ti.i8)
+                for d in ti.static(range(8)):
+                    dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+                    dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+                    alive = 1
+                    for k in range(1, view_range + 1):
+                        if alive == 1:
+                            rr = r0 + k * dr
+                            cc = c0 + k * dc
+                            if 0 <= rr < h and 0 <= cc < w:
+                                v = truth[n, rr, cc]
+                                known[n, agent, rr, cc] = v
+                                if v == 1:
+                                    alive = 0
+                            else:
+                                alive = 0
+
+    @ti.kernel
+    def group_merge_k(
+        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
+        members: ti.types.ndarray(dtype=ti.i8, ndim=2),
+        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
+        agent: ti.i32,
+    ):
+        n_runs = known.shape[0]
+        n_agents = known.shape[1]
+        h = known.shape[2]
+        w = known.shape[3]
+        for n in range(n_runs):
+            if members[n, agent] != 0:
+                for k in range(n_agents):
+                    if k != agent and members[n, k] != 0:
+                        for r, c in ti.ndrange(h, w):
+                            if known[n, agent, r, c] == -1:
+                                known[n, agent, r, c] = known[n, k, r, c]
+                for r, c in ti.ndrange(h, w):
+                    if known[n, agent, r, c] == 2:
+                        known[n, agent, r, c] = ti.cast(0, ti.i8)
+                for k in range(n_agents):
+                    if members[n, k] != 0:
+                        known[n, agent, pos[n, k, 0], pos[n, k, 1]] = ti.cast(2, ti.i8)
+                for k in range(n_agents):
+                    if k != agent and members[n, k] != 0:
+                        for r, c in ti.ndrange(h, w):
+                            known[n, k, r, c] = known[n, agent, r, c]
+
+    @ti.kernel
+    def plan_k(
+        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
+        steps_off: ti.types.ndarray(dtype=ti.i32, ndim=4),
+        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
+        goal: ti.types.ndarray(dtype=ti.i32, ndim=3),
+        agent: ti.i32,
+        limit: ti.i32,
+        active: ti.types.ndarray(dtype=ti.i8, ndim=1),
+        order: i32_2,
+        dist: i32_3,
+        queue: i32_2,
+        nxt: i32_2,
+    ):
+        n_runs = known.shape[0]
+        h = known.shape[2]
+        w = known.shape[3]
+        for n in range(n_runs):
+            sr = pos[n, agent, 0]
+            sc = pos[n, agent, 1]
+            gr = goal[n, agent, 0]
+            gc = goal[n, agent, 1]
+            nxt[n, 0] = sr
+            nxt[n, 1] = sc
+            if active[n] != 0 and (gr != sr or gc != sc):
+                for r, c in ti.ndrange(h, w):
+                    dist[n, r, c] = -1
+                dist[n, sr, sc] = 0
+                queue[n, 0] = sr * w + sc
+                head = 0
+                tail = 1
+                found = 0
+                while head < tail and found == 0:
+                    cell = queue[n, head]
+                    head += 1
+                    r = cell // w
+                    c = cell % w
+                    d = dist[n, r, c]
+                    for k in ti.static(range(4)):
+                        rr = r + _dr(k)
+                        cc = c + _dc(k)
+                        if 0 <= rr < h and 0 <= cc < w:
+                            if dist[n, rr, cc] < 0:
+                                v = known[n, agent, rr, cc]
+                                ok = v != 1 and v != 2
+                                if limit >= 0 and steps_off[n, agent, rr, cc] > limit:
+                                    ok = False
+                                if ok:
+                                    dist[n, rr, cc] = d + 1
+                                    queue[n, tail] = rr * w + cc
+                                    tail += 1
+                    if dist[n, gr, gc] >= 0:
+                        found = 1
+                if dist[n, gr, gc] > 0:
+                    # stopping once the goal is reached is safe: every cell one level nearer was
+                    # reached before it, so the trace-back sees the depths of a full BFS
+                    r = gr
+                    c = gc
+                    fr = r
+                    fc = c
+                    while dist[n, r, c] > 0:
+                        fr = r
+                        fc = c
+                        r, c = _step_back(dist, order, n, r, c, h, w)
+                    nxt[n, 0] = fr
+                    nxt[n, 1] = fc
+
     _K.update(
         bfs=bfs_k,
         trace_sums=trace_sums_k,
         trace_path=trace_path_k,
         heat=heat_k,
         broadcast=broadcast_k,
+        unex=unex_k,
+        sense=sense_k,
+        group_merge=group_merge_k,
+        plan=plan_k,
     )
     return _K
 
@@ -364,3 +522,62 @@ def broadcast_exchange(known: np.ndarray, pos: np.ndarray, comm_range: int, acti
     if n:
         k["broadcast"](known, _c(pos, np.int32), act, int(comm_range), pairs)
     return pairs
+
+
+def unex(known: np.ndarray, view_range: int) -> np.ndarray:
+    """``(N, H, W)`` int32: unknown cells on the 8 rays of length ``view_range`` from each cell
+    (the cell itself not counted); a ray stops at a known wall (1), an agent cell (2) or the edge."""
+    k = _build()
+    known = _c(known, np.int8)
+    out = np.zeros(known.shape, dtype=np.int32)
+    if known.size:
+        k["unex"](known, int(view_range), out)
+    return out
+
+
+def sense(known: np.ndarray, truth: np.ndarray, pos: np.ndarray, agent: int, view_range: int,
+          active: np.ndarray) -> None:
+    """Sensing of SPEC section 3 for agent ``agent`` of every active run, in place on ``known``
+    ``(N, A, H, W)``: its own cell becomes free, then along 8 rays up to ``view_range`` cells take
+    their true value, a wall ending its ray."""
+    k = _build()
+    if known.dtype != np.int8 or not known.flags.c_contiguous:
+        raise TypeError("known must be a C-contiguous int8 array (it is updated in place)")
+    if known.shape[0]:
+        k["sense"](known, _c(truth, np.int8), _c(pos, np.int32), int(agent), int(view_range),
+                   _c(active, np.int8))
+
+
+def group_merge(known: np.ndarray, members: np.ndarray, pos: np.ndarray, agent: int) -> None:
+    """The goal update's map merge (SPEC section 5) for the group of ``agent``, in place.
+
+    In every run where ``members[n, agent]`` is set: the agent's map takes, cell by cell, the first
+    known value among the members' maps in index order (its own first); agent marks are then
+    forgotten, every member's cell is marked 2, and every member's map becomes that merged map.
+    """
+    k = _build()
+    if known.dtype != np.int8 or not known.flags.c_contiguous:
+        raise TypeError("known must be a C-contiguous int8 array (it is updated in place)")
+    if known.shape[0]:
+        k["group_merge"](known, _c(members, np.int8), _c(pos, np.int32), int(agent))
+
+
+def plan(known: np.ndarray, steps_off: np.ndarray, pos: np.ndarray, goal: np.ndarray, agent: int,
+         limit: int | None, active: np.ndarray, order="durl") -> np.ndarray:
+    """The planning step of SPEC section 4.2 for agent ``agent`` of every active run.
+
+    BFS on the agent's known map from its cell (unknown and free passable; walls, agent marks and
+    cells stepped off more than ``limit`` times blocked) up to its goal, then the trace-back in
+    ``order``. Returns ``(N, 2)`` the next cell: the first step of the path, or the agent's own cell
+    when the goal is its own cell, unreachable, or the run inactive.
+    """
+    k = _build()
+    n, _, h, w = known.shape
+    nxt = np.empty((n, 2), dtype=np.int32)
+    if n:
+        dist = np.empty((n, h, w), dtype=np.int32)
+        queue = np.empty((n, h * w), dtype=np.int32)
+        k["plan"](_c(known, np.int8), _c(steps_off, np.int32), _c(pos, np.int32), _c(goal, np.int32),
+                  int(agent), -1 if limit is None else int(limit), _c(active, np.int8), _order(order),
+                  dist, queue, nxt)
+    return nxt

@@ -112,3 +112,80 @@ def broadcast_ref(known, pos, comm_range, active=None):
                     k[a, pos[i, b, 0], pos[i, b, 1]] = 2
                     pairs[i] += 1
     return pairs
+
+
+RAYS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def sense_ref(known, truth, pos, agent, view_range, active):
+    n, _, h, w = known.shape
+    for i in range(n):
+        if not active[i]:
+            continue
+        r0, c0 = (int(v) for v in pos[i, agent])
+        known[i, agent, r0, c0] = 0
+        for dr, dc in RAYS:
+            for k in range(1, view_range + 1):
+                r, c = r0 + k * dr, c0 + k * dc
+                if not (0 <= r < h and 0 <= c < w):
+                    break
+                known[i, agent, r, c] = truth[i, r, c]
+                if truth[i, r, c] == 1:
+                    break
+
+
+def unex_ref(known, view_range):
+    n, h, w = known.shape
+    out = np.zeros((n, h, w), dtype=np.int32)
+    for i in range(n):
+        for r in range(h):
+            for c in range(w):
+                count = 0
+                for dr, dc in RAYS:
+                    for k in range(1, view_range + 1):
+                        rr, cc = r + k * dr, c + k * dc
+                        if not (0 <= rr < h and 0 <= cc < w):
+                            break
+                        v = known[i, rr, cc]
+                        if v == -1:
+                            count += 1
+                        elif v in (1, 2):
+                            break
+                out[i, r, c] = count
+    return out
+
+
+def group_merge_ref(known, members, pos, agent):
+    n, a = known.shape[:2]
+    for i in range(n):
+        if not members[i, agent]:
+            continue
+        merged = known[i, agent].copy()
+        for k in range(a):
+            if k != agent and members[i, k]:
+                unknown = merged == -1
+                merged[unknown] = known[i, k][unknown]
+        merged[merged == 2] = 0
+        for k in range(a):
+            if members[i, k]:
+                merged[pos[i, k, 0], pos[i, k, 1]] = 2
+        for k in range(a):
+            if members[i, k]:
+                known[i, k] = merged
+
+
+def plan_ref(known, steps_off, pos, goal, agent, limit, active, order=NEIGHBOURS):
+    n, _, h, w = known.shape
+    nxt = pos[:, agent].astype(np.int32).copy()
+    for i in range(n):
+        if not active[i] or tuple(goal[i, agent]) == tuple(pos[i, agent]):
+            continue
+        k = known[i, agent]
+        passable = (k != 1) & (k != 2)
+        if limit is not None:
+            passable &= steps_off[i, agent] <= limit
+        dist = bfs_ref(passable[None], pos[i, agent][None])[0]
+        path = trace_ref(dist, goal[i, agent], order)
+        if len(path) > 1:
+            nxt[i] = path[-2]
+    return nxt

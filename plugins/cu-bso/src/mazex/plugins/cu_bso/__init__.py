@@ -2,12 +2,12 @@
 ``C[k][j]`` is the path length from agent ``k`` on that map with agents not blocking (one BFS per
 agent gives the whole matrix); ``P[i][j]`` counts the other group agents strictly closer. Agent
 ``i`` takes, among the frontiers of its region, the smallest ``P``, then the smallest ``C``, then
-row-major. It re-selects every round."""
+``tie_order``. It re-selects every round."""
 
 import numpy as np
 
 from mazex.core import WALL, GoalSelector, hookimpl
-from mazex.core.api import first_rowmajor, with_fallback
+from mazex.core.api import TIE_ORDER_PARAM, first_by_order, with_fallback
 
 _INF = np.iinfo(np.int32).max
 
@@ -16,6 +16,7 @@ class CuBso(GoalSelector):
     name = "cu-bso"
     summary = "region frontier with the fewest closer group agents, then the nearest"
     reselect_every_round = True
+    params_spec = (TIE_ORDER_PARAM,)
 
     def select(self, ctx):
         b, a = ctx.group.shape
@@ -44,7 +45,7 @@ class CuBso(GoalSelector):
         c = np.where(best, own, _INF)
         cmin = c.reshape(b, -1).min(axis=1)
         best &= c == cmin[:, None, None]
-        return with_fallback(first_rowmajor(best), ctx.pos, ctx.agent)
+        return with_fallback(first_by_order(best, ctx.region, self.params["tie_order"]), ctx.pos, ctx.agent)
 
 
 @hookimpl

@@ -1,13 +1,13 @@
 """``cu-jgr`` (SPEC section 5): maximise ``Unex(f, R) / (pi R^2) - lambda * L(f) / max L`` over
-every reachable candidate, with ``L`` = path length + 1; only a value above -1 can win; ties first
-row-major."""
+every reachable candidate, with ``L`` = path length + 1; only a value above -1 can win; ties by
+``tie_order``."""
 
 import math
 
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import argbest_rowmajor, with_fallback
+from mazex.core.api import TIE_ORDER_PARAM, best_by_order, with_fallback
 
 
 class CuJgr(GoalSelector):
@@ -16,6 +16,7 @@ class CuJgr(GoalSelector):
     params_spec = (
         Param("lambda", 0.8, float, "weight of the path-length cost", check=lambda v: v >= 0,
               check_doc="at least 0"),
+        TIE_ORDER_PARAM,
     )
 
     def select(self, ctx):
@@ -27,7 +28,8 @@ class CuJgr(GoalSelector):
         r = ctx.view_range
         gain = ctx.kernels.unex(ctx.known, r) / (math.pi * r * r)
         score = gain - lam * length / max_len[:, None, None]
-        return with_fallback(argbest_rowmajor(score, cand & (score > -1.0)), ctx.pos, ctx.agent)
+        goals = best_by_order(score, cand & (score > -1.0), ctx.region, self.params["tie_order"])
+        return with_fallback(goals, ctx.pos, ctx.agent)
 
 
 @hookimpl

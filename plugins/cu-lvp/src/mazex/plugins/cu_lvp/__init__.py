@@ -4,13 +4,20 @@ Candidates at the smallest path length (with distinct goals in a group). One: ta
 maximise ``N(u_mnm) + lambda * N(u_jgr)``, where ``u_mnm(f)`` sums the Manhattan distances from
 ``f`` to the group list (the agent twice), ``u_jgr(f)`` sums ``Unex(c, R)`` over every cell ``c`` of
 the traced-back BFS path from the agent to ``f`` (both ends), and ``N`` divides by the maximum over
-the tied candidates. Ties first row-major.
+the tied candidates. Ties by ``tie_order``.
 """
 
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import argbest_rowmajor, manhattan_sum, nearest_candidates, padded_cells, with_fallback
+from mazex.core.api import (
+    TIE_ORDER_PARAM,
+    best_by_order,
+    manhattan_sum,
+    nearest_candidates,
+    padded_cells,
+    with_fallback,
+)
 
 
 def _normalise(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -26,6 +33,7 @@ class CuLvp(GoalSelector):
         Param("lambda", 0.2, float, "weight of the path utility u_jgr", check=lambda v: v >= 0,
               check_doc="at least 0"),
         Param("distinct_goals", True, bool, "no two agents of a group share a goal"),
+        TIE_ORDER_PARAM,
     )
 
     def __init__(self, **params):
@@ -47,7 +55,8 @@ class CuLvp(GoalSelector):
             run = np.broadcast_to(np.arange(b)[:, None], ok.shape)[ok]
             u_jgr[run, targets[ok][:, 0], targets[ok][:, 1]] = sums[ok]
         score = _normalise(u_mnm, near) + self.params["lambda"] * _normalise(u_jgr, near)
-        return with_fallback(argbest_rowmajor(score, near), ctx.pos, ctx.agent)
+        goals = best_by_order(score, near, ctx.region, self.params["tie_order"])
+        return with_fallback(goals, ctx.pos, ctx.agent)
 
 
 @hookimpl

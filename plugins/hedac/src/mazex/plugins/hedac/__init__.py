@@ -13,7 +13,7 @@ Regions are kept when new ones are taken (union); a run ends at its 10th round w
 import numpy as np
 
 from mazex.core import AGENT, UNKNOWN, WALL, GoalSelector, Param, hookimpl
-from mazex.core.api import first_rowmajor
+from mazex.core.api import TIE_ORDER_PARAM, first_by_order
 
 _NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
 _BIG = np.iinfo(np.int32).max
@@ -31,6 +31,7 @@ class Hedac(GoalSelector):
         Param("iterations", 100, int, "Jacobi sweeps per step", check=lambda v: v >= 1,
               check_doc="at least 1"),
         Param("anti_collision", True, bool, "never step onto a cell known to hold an agent"),
+        TIE_ORDER_PARAM,
     )
 
     def __init__(self, **params):
@@ -85,7 +86,7 @@ class Hedac(GoalSelector):
         cand = (own == UNKNOWN) & ctx.region & (dist >= 0)
         d = np.where(cand, dist, _BIG)
         dmin = d.reshape(b, -1).min(axis=1)
-        new = first_rowmajor(cand & (d == dmin[:, None, None]))
+        new = first_by_order(cand & (d == dmin[:, None, None]), ctx.region, self.params["tie_order"])
         new = np.where((new[:, 0] >= 0)[:, None], new, here)
         chosen = np.where(keep[:, None], goal, new)
         self._goal[rows_mask, ctx.agent] = chosen[rows_mask]

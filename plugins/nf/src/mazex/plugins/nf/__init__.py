@@ -11,9 +11,8 @@ which the reference stored as ``list(set(...))`` (``tie_order="set"``). Both are
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import first_by_order, nearest_candidates, with_fallback
+from mazex.core.api import TIE_ORDER_PARAM, first_by_order, nearest_candidates, with_fallback
 
-TIE_ORDERS = ("set", "row-major")
 PATH_ORDERS = ("ulrd", "durl")
 
 
@@ -22,8 +21,7 @@ class NearestFrontier(GoalSelector):
     aliases = ("nearest-frontier",)
     summary = "nearest unknown cell of the region by path length"
     params_spec = (
-        Param("tie_order", "set", str, "order among equally near candidates: set (reference) or row-major (SPEC)",
-              check=lambda v: v in TIE_ORDERS, check_doc="one of " + ", ".join(TIE_ORDERS)),
+        TIE_ORDER_PARAM,
         Param("path_order", "ulrd", str, "trace-back order of its moves: ulrd (reference Dijkstra) or durl (SPEC)",
               check=lambda v: v in PATH_ORDERS, check_doc="one of " + ", ".join(PATH_ORDERS)),
     )
