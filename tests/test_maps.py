@@ -205,9 +205,21 @@ def test_explore_run_on_example_maps(name, rows, cols):
     row = json.loads(r.stdout)
     assert row["map"] == name and (row["rows"], row["cols"]) == (rows, cols)
     assert row["size"] == max(rows, cols) and row["agents"] == 3
-    # not `completed`: on real maps a wall cell behind a T-junction is visible only diagonally and
-    # can never be a goal, so a run that stops when idle may leave it unknown (model behaviour)
-    assert row["coverage"] > 0.99 and row["map_quality"] > 0.99
+    assert row["completed"] and row["coverage"] == 1.0 and row["map_quality"] == 1.0
+
+
+@pytest.mark.parametrize("selector", ["nf", "cu-lvp", "hedac"])
+def test_runs_on_real_maps_complete(selector):
+    # the target area (reachable free cells and their 4-neighbours) bounds both the goals and the
+    # distinct-goals count, so no agent holds a goal nobody can see and none deadlocks on the last
+    # cell; these seeds stalled before that
+    from mazex.core import ExperimentConfig
+    from mazex.core.maps import load_map, run_map
+
+    for name, agents in (("office.yaml", 3), ("warehouse.map", 4)):
+        rows = run_map(ExperimentConfig(selector=selector, agents=agents), load_map(EXAMPLES / name),
+                       seeds=[5, 10])
+        assert all(r["completed"] and r["map_quality"] == 1.0 for r in rows), (name, selector)
 
 
 def test_explore_run_with_fixed_starts_and_summary():

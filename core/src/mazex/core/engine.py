@@ -295,7 +295,8 @@ class Engine:
             merged = s.known[:, i]
             self._tick("group maps", t)
             if distinct:
-                unknown_count = (merged == UNKNOWN).reshape(B, -1).sum(axis=1)
+                # unknown cells of the target area (the whole interior on generated mazes)
+                unknown_count = ((merged == UNKNOWN) & self.target).reshape(B, -1).sum(axis=1)
                 use = active & (unknown_count >= mult.sum(axis=1))
                 taken = np.zeros((B, self.H, self.W), dtype=bool)
                 for k in range(A):
@@ -326,7 +327,9 @@ class Engine:
         t = time.perf_counter()
         dist = self._dist_from(k, need)
         t = self._tick("distance fields", t)
-        cand = (s.known[:, k] == UNKNOWN) & s.region[:, k] & (dist >= 0) & need[:, None, None]
+        # candidates stay inside the target area: on generated mazes that is the whole interior;
+        # on real maps it keeps agents from holding goals that no one can ever see
+        cand = (s.known[:, k] == UNKNOWN) & s.region[:, k] & self.target & (dist >= 0) & need[:, None, None]
         if taken is not None:
             cand &= ~(taken & use[:, None, None])
         ctx = GoalContext(agent=k, need=need, known=s.known[:, k], region=s.region[:, k], pos=s.pos,
