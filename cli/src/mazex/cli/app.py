@@ -76,6 +76,11 @@ def parse_params(items: list[str] | None) -> dict[str, str]:
     return out
 
 
+def profile_table(phases: dict, runs: int) -> dict:
+    """Seconds per phase for the batch, and the batch size: what ``--profile`` reports."""
+    return {"runs": runs, "seconds": {k: round(v, 6) for k, v in sorted(phases.items())}}
+
+
 def _fmt(value) -> str:
     if isinstance(value, float):
         return f"{value:.6g}"
@@ -123,8 +128,16 @@ def run(
     starts: Annotated[Optional[str], typer.Option(
         help="fixed starts 'r,c;r,c' on the --map grid as run (default: random per seed)")] = None,
     animate: Annotated[Optional[str], typer.Option(help="also write an animated GIF of the run")] = None,
+    profile: Annotated[bool, typer.Option(help="also report the seconds spent in each phase")] = False,
+    batch: Annotated[int, typer.Option(help="run seeds seed..seed+N-1 as one batch (with --profile)")] = 1,
 ) -> None:
     """Run one exploration and print its metrics."""
+    if batch < 1:
+        raise ExploreError(f"batch must be at least 1, got {batch}")
+    if batch > 1 and not profile:
+        raise ExploreError("--batch is for --profile (use `explore sweep` for many runs)")
+    if batch > 1 and animate is not None:
+        raise ExploreError("--animate shows one run; drop --batch")
     if agents < 1:
         raise ExploreError(f"agents must be at least 1, got {agents}")
     if size < 5 and map_path is None:
@@ -153,20 +166,32 @@ def run(
     elif starts is not None:
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
     frames = None
+    phases: dict | None = {} if profile else None
     if animate is not None:
         from mazex.core.animate import run_animated
 
         row, frames = run_animated(config, seed, animate, maze_factory=factory)
+        rows = [row]
     else:
-        row = run_batch(config, [seed], maze_factory=factory)[0]
+        rows = run_batch(config, list(range(seed, seed + batch)), maze_factory=factory, profile=phases)
+        row = rows[0]
     if spec is not None:
-        row["map"] = spec.name
+        for r in rows:
+            r["map"] = spec.name
+    if profile and phases is not None:
+        row["profile"] = profile_table(phases, len(rows))
     if as_json:
         typer.echo(json.dumps(row))
     else:
         typer.echo(summary(row))
         if frames is not None:
             typer.echo(f"  animation {animate} ({frames} frames)")
+        if profile and phases is not None:
+            total = sum(phases.values())
+            typer.echo(f"profile ({len(rows)} run{'s' if len(rows) > 1 else ''} in one batch, "
+                       f"{total:.3f} s in phases):")
+            for name, sec in sorted(phases.items(), key=lambda kv: -kv[1]):
+                typer.echo(f"  {name:<16} {sec:9.4f} s  {100 * sec / max(total, 1e-12):5.1f}%")
 
 
 @app.command()
@@ -195,6 +220,25 @@ def plugins(as_json: Annotated[bool, typer.Option("--json", help="print JSON")] 
             typer.echo(f"{'':<12} {r['summary']}")
 
 
+
+
+@app.command()
+def bench(
+    batches: Annotated[str, typer.Option(help="comma-separated batch sizes")] = "1,16,256,4096",
+    size: Annotated[int, typer.Option(help="grid side")] = 31,
+    repeats: Annotated[int, typer.Option(help="timed repeats per point (median reported)")] = 5,
+) -> None:
+    """Kernel throughput (grids/s): the batched wavefront and the 100-sweep heat field against
+    their numpy references; compilation timed apart."""
+    try:
+        sizes = tuple(int(b) for b in batches.split(","))
+    except ValueError:
+        raise ExploreError(f"--batches needs comma-separated integers, got {batches!r}") from None
+    if not sizes or min(sizes) < 1 or size < 3 or repeats < 1:
+        raise ExploreError("batch sizes and repeats must be at least 1 and the grid side at least 3")
+    from mazex.kernels.bench import format_table, kernel_throughput
+
+    typer.echo(format_table(kernel_throughput(sizes, size, repeats=repeats)))
 
 
 def main() -> None:
