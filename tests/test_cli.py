@@ -94,3 +94,23 @@ def test_console_script_stdout_is_pure_json():
     json.loads(out.stdout)  # exactly one JSON object, no Taichi banner
     bad = subprocess.run([str(exe), "run", "--selector", "nope"], capture_output=True, text=True)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "Traceback" not in bad.stderr
+
+
+def test_profile_reports_every_phase_for_a_batch():
+    r = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--batch", "3", "--json")
+    assert r.exit_code == 0, r.output
+    prof = json.loads(r.stdout)["profile"]
+    assert prof["runs"] == 3
+    assert {"sensing", "communication", "regions", "distance fields", "selection", "planning"} <= set(prof["seconds"])
+    r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile")
+    assert r.exit_code == 0 and "heat field" in r.stdout
+    assert invoke("run", "--batch", "2").exit_code == 2
+
+
+def test_bench_prints_a_throughput_table():
+    r = invoke("bench", "--batches", "1,2", "--size", "9", "--repeats", "1")
+    assert r.exit_code == 0, r.output
+    lines = r.stdout.splitlines()
+    assert lines[0].split()[:2] == ["kernel", "batch"]
+    assert sum(1 for l in lines if l.startswith(("bfs", "heat"))) == 4
+    assert invoke("bench", "--batches", "x").exit_code == 2
