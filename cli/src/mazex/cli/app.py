@@ -220,6 +220,7 @@ def plugins(as_json: Annotated[bool, typer.Option("--json", help="print JSON")] 
             typer.echo(f"{'':<12} {r['summary']}")
 
 
+from mazex.cli import study as _study  # noqa: E402,F401  (registers sweep, report, tune)
 
 
 @app.command()

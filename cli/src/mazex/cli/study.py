@@ -1,0 +1,163 @@
+"""``explore sweep``, ``explore report``, ``explore tune``: thin commands over :mod:`mazex.core.study`.
+
+List options take comma-separated values. The library is imported inside the commands so that
+``explore run`` does not pay for pandas, pyarrow and matplotlib.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from mazex.cli.app import app
+from mazex.core import ExploreError, PluginError
+
+PAPER_SELECTORS = "nf,cu-mnm,cu-jgr,cu-bso,hedac,cu-lvp"
+PAPER_AGENTS = "1,2,4,6,8,10,15,20"
+
+
+def split_list(option: str, text: str, kind=str) -> tuple:
+    """``"1,2,4"`` -> ``(1, 2, 4)``; an empty list or a value of the wrong type is an error."""
+    items = [t.strip() for t in str(text).split(",")]
+    items = [t for t in items if t]
+    if not items:
+        raise ExploreError(f"{option} needs at least one value")
+    try:
+        return tuple(kind(t) for t in items)
+    except ValueError:
+        what = "integers" if kind is int else "numbers"
+        raise ExploreError(f"{option} needs comma-separated {what}, got {text!r}") from None
+
+
+def split_params(items: list[str] | None) -> tuple:
+    """``["lambda=0,0.2", "cu-lvp.x=1"]`` -> ``(("lambda", ("0", "0.2")), ("cu-lvp.x", ("1",)))``."""
+    out = []
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ExploreError(f"--param needs NAME=VALUE[,VALUE...], got {item!r}")
+        out.append((key.strip(), split_list(f"--param {key.strip()}", value)))
+    return tuple(out)
+
+
+def _installed_paper_selectors() -> str:
+    from mazex.core import default_registry
+
+    selectors = default_registry().entries["selector"]
+    return ",".join(s for s in PAPER_SELECTORS.split(",") if s in selectors) or "nf"
+
+
+def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param):
+    from mazex.core.study.plan import SweepSpec
+
+    if reps < 1:
+        raise ExploreError(f"reps must be at least 1, got {reps}")
+    return SweepSpec(
+        selectors=split_list("--selector", selector if selector is not None else _installed_paper_selectors()),
+        agents=split_list("--agents", agents, int), sizes=split_list("--size", size, int),
+        obstacle_probs=split_list("--obstacle-prob", obstacle_prob, float), reps=reps, seed=seed,
+        partitioner=partitioner, comm=comm, view_range=view_range, params=split_params(param))
+
+
+def _check_out(out: Path) -> None:
+    if out.exists() and not out.is_dir():
+        raise ExploreError(f"--out {out} is a file, not a directory")
+
+
+SelectorOpt = Annotated[Optional[str], typer.Option(
+    help="selectors, comma-separated (default: the paper's six that are installed)")]
+PartitionerOpt = Annotated[str, typer.Option(help="partitioner")]
+CommOpt = Annotated[str, typer.Option(help="communication model")]
+SeedOpt = Annotated[int, typer.Option(help="sweep seed; rep r of every cell gets a seed derived from it")]
+ViewOpt = Annotated[int, typer.Option(help="sensor range R")]
+ParamOpt = Annotated[Optional[list[str]], typer.Option(
+    help="selector parameter NAME=V1[,V2...] or SELECTOR.NAME=...; several values make variants (repeatable)")]
+OutOpt = Annotated[Path, typer.Option(help="dataset directory (created; an existing sweep resumes)")]
+ExecutorOpt = Annotated[str, typer.Option(help="local (worker processes) or dask")]
+SchedulerOpt = Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")]
+WorkersOpt = Annotated[int, typer.Option(help="local worker processes (0: one per core; 1: in this process)")]
+ChunkOpt = Annotated[int, typer.Option(help="reps per chunk (0: automatic); results do not depend on it")]
+
+
+def _report_failures(result) -> None:
+    typer.echo(result.summary())
+    if result.failed:
+        raise PluginError(f"{result.failed} of {result.total} runs failed (recorded with "
+                          f"completed=false and their error in {result.out})")
+
+
+@app.command()
+def sweep(
+    out: OutOpt,
+    selector: SelectorOpt = None,
+    partitioner: PartitionerOpt = "voronoi",
+    comm: CommOpt = "broadcast",
+    agents: Annotated[str, typer.Option(help="agent counts, comma-separated")] = PAPER_AGENTS,
+    size: Annotated[str, typer.Option(help="maze sizes, comma-separated")] = "30",
+    obstacle_prob: Annotated[str, typer.Option(help="obstacle probabilities, comma-separated")] = "0.85,0.15",
+    reps: Annotated[int, typer.Option(help="repetitions per cell")] = 500,
+    seed: SeedOpt = 0,
+    view_range: ViewOpt = 2,
+    param: ParamOpt = None,
+    executor: ExecutorOpt = "local",
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = 0,
+    chunk: ChunkOpt = 0,
+) -> None:
+    """Run every selector x agents x size x obstacle_prob x rep into a Parquet dataset (resumable)."""
+    from mazex.core.study.sweep import run_sweep
+
+    _check_out(out)
+    spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param)
+    _report_failures(run_sweep(spec, out, executor=executor, workers=workers, scheduler=scheduler,
+                               chunk=chunk))
+
+
+@app.command()
+def report(
+    dataset: Annotated[Path, typer.Argument(help="a sweep's dataset directory")],
+    out: Annotated[Path, typer.Option(help="report directory (created)")],
+    baseline: Annotated[Optional[str], typer.Option(
+        help="method of the paired comparisons (default: nf when present)")] = None,
+    animate: Annotated[bool, typer.Option(help="animate every method on one maze (needs mazex.core.animate)")] = True,
+) -> None:
+    """Statistics, the paper's figure, the composite index, paired comparisons and index.html."""
+    from mazex.core.study.report import make_report
+
+    _check_out(out)
+    result = make_report(dataset, out, baseline=baseline, animate=animate)
+    typer.echo(f"report: {result.runs} runs ({result.failed} failed) -> {out / 'index.html'}")
+
+
+@app.command()
+def tune(
+    out: OutOpt,
+    param: ParamOpt = None,
+    selector: Annotated[str, typer.Option(help="selector(s) to tune, comma-separated")] = "cu-lvp",
+    partitioner: PartitionerOpt = "voronoi",
+    comm: CommOpt = "broadcast",
+    agents: Annotated[str, typer.Option(help="agent counts, comma-separated")] = PAPER_AGENTS,
+    size: Annotated[str, typer.Option(help="maze sizes, comma-separated")] = "15,30,50",
+    obstacle_prob: Annotated[str, typer.Option(help="obstacle probabilities, comma-separated")] = "0.85,0.15",
+    reps: Annotated[int, typer.Option(help="repetitions per cell")] = 100,
+    seed: SeedOpt = 0,
+    view_range: ViewOpt = 2,
+    executor: ExecutorOpt = "local",
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = 0,
+    chunk: ChunkOpt = 0,
+) -> None:
+    """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/)."""
+    from mazex.core.study.tune import run_tune
+
+    _check_out(out)
+    if not param:
+        raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
+    spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param)
+    result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk)
+    best = result.table.iloc[0]
+    typer.echo(f"copeland: best {best['selector']} (score {best['score']}) -> "
+               f"{out / '_tune' / 'copeland.csv'}")
+    _report_failures(result.sweep)

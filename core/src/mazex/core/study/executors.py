@@ -1,0 +1,234 @@
+"""Where a sweep's chunks run: in this process, in local worker processes, or on a Dask cluster.
+
+A chunk is one cell and a range of reps, run as ONE :func:`mazex.core.run_batch` call by
+:func:`run_chunk`. Every executor yields ``(task, outcomes)`` as chunks finish; the sweep writes
+them (only the sweep's own process writes files).
+
+Taichi must not be running in a process that forks, so local workers are started with ``spawn``
+and each sets ``MAZEX_THREADS=1`` before its first kernel call (one Taichi thread per worker, one
+worker per core).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+from mazex.core.errors import ExploreError, PluginError
+from mazex.core.experiment import ExperimentConfig, run_batch
+from mazex.core.plugins import Registry
+
+
+class SweepError(PluginError):
+    """A sweep that could not go on (a worker died, a chunk raised something that is not a plugin
+    error, the cluster was lost); finished chunks are kept and the same command resumes."""
+
+
+@dataclass(frozen=True)
+class ChunkTask:
+    """One chunk: the cell's configuration and its reps with their seeds."""
+
+    index: int  # position of the cell in the plan
+    config: ExperimentConfig
+    reps: tuple[int, ...]
+    seeds: tuple[int, ...]
+
+    @property
+    def start(self) -> int:
+        return self.reps[0]
+
+    @property
+    def stop(self) -> int:
+        return self.reps[-1] + 1
+
+
+#: ``(rep, seed, row or None, error text or None)`` per run of a chunk.
+Outcome = tuple[int, int, "dict | None", "str | None"]
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome]:
+    """Run a chunk as one batch. If the batch raises :class:`PluginError`, run its seeds one by
+    one so that only the failing runs are recorded as failed (with the error text)."""
+    try:
+        rows = run_batch(task.config, list(task.seeds), registry=registry)
+        return [(r, s, row, None) for r, s, row in zip(task.reps, task.seeds, rows)]
+    except PluginError:
+        pass  # isolate the failing runs below
+    out: list[Outcome] = []
+    for r, s in zip(task.reps, task.seeds):
+        try:
+            out.append((r, s, run_batch(task.config, [s], registry=registry)[0], None))
+        except PluginError as exc:
+            out.append((r, s, None, _one_line(exc)))
+    return out
+
+
+# --------------------------------------------------------------------------- in this process
+class InProcessExecutor:
+    """Runs the chunks one after the other in this process (``--workers 1``); it sees plugin
+    classes registered at runtime through ``registry``."""
+
+    slots = 1
+
+    def __init__(self, registry: Registry | None = None):
+        self.registry = registry
+
+    def __enter__(self):
+        os.environ.setdefault("MAZEX_THREADS", "1")
+        return self
+
+    def __exit__(self, *exc):
+        return None
+
+    def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
+        for task in tasks:
+            yield task, run_chunk(task, self.registry)
+
+
+# --------------------------------------------------------------------------- local processes
+def _watch_parent(parent: int) -> None:
+    while True:
+        time.sleep(0.5)
+        if os.getppid() != parent:  # the sweep died (kill -9): stop computing for nobody
+            os._exit(1)
+
+
+def _worker_init(parent: int) -> None:
+    os.environ["MAZEX_THREADS"] = "1"
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def available_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover
+        return os.cpu_count() or 1
+
+
+class LocalExecutor:
+    """A pool of ``workers`` spawned processes (default: one per core)."""
+
+    def __init__(self, workers: int | None = None):
+        self.slots = workers or available_cores()
+        self._pool = None
+
+    def __enter__(self):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self._pool = ProcessPoolExecutor(max_workers=self.slots,
+                                         mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_worker_init, initargs=(os.getpid(),))
+        return self
+
+    def __exit__(self, exc_type, *exc):
+        if self._pool is not None:
+            self._pool.shutdown(wait=exc_type is None, cancel_futures=True)
+            self._pool = None
+
+    def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
+        from concurrent.futures import as_completed
+        from concurrent.futures.process import BrokenProcessPool
+
+        futures = {self._pool.submit(run_chunk, t): t for t in tasks}
+        for fut in as_completed(futures):
+            task = futures[fut]
+            try:
+                yield task, fut.result()
+            except BrokenProcessPool as exc:
+                raise SweepError(f"a worker process died ({_one_line(exc)}); finished chunks are "
+                                 "kept, run the same command again to resume") from exc
+            except ExploreError:
+                raise
+            except Exception as exc:
+                raise SweepError(f"chunk of {task.config.selector}, {task.config.agents} agents, "
+                                 f"reps {task.start}-{task.stop - 1} raised "
+                                 f"{type(exc).__name__}: {_one_line(exc)}") from exc
+
+
+# --------------------------------------------------------------------------- dask
+_dask_lock = threading.Lock()
+
+
+def run_chunk_on_worker(task: ChunkTask) -> list[Outcome]:
+    """:func:`run_chunk` on a Dask worker: one Taichi thread, one chunk at a time per process
+    (Taichi kernels are not launched from several threads at once)."""
+    from mazex.kernels import runtime
+
+    if not runtime.is_initialised():
+        os.environ["MAZEX_THREADS"] = "1"
+    with _dask_lock:
+        return run_chunk(task)
+
+
+class DaskExecutor:
+    """Sends the chunks to the Dask distributed scheduler at ``address``."""
+
+    def __init__(self, address: str, timeout: float = 20.0):
+        self.address = address
+        self.timeout = timeout
+        self.client = None
+        self.slots = 1
+
+    def __enter__(self):
+        try:
+            from distributed import Client
+        except ImportError as exc:  # pragma: no cover
+            raise ExploreError("--executor dask needs the 'distributed' package") from exc
+        try:
+            self.client = Client(self.address, timeout=self.timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ExploreError(f"cannot reach the Dask scheduler at {self.address}: "
+                               f"{_one_line(exc)}") from None
+        self.slots = max(1, sum(self.client.nthreads().values()))
+        return self
+
+    def __exit__(self, *exc):
+        if self.client is not None:
+            self.client.close()
+            self.client = None
+
+    def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
+        from distributed import as_completed
+
+        tasks = list(tasks)
+        futures = self.client.map(run_chunk_on_worker, tasks, pure=False)
+        by_key = {f.key: t for f, t in zip(futures, tasks)}
+        try:
+            for fut in as_completed(futures, loop=self.client.loop):
+                task = by_key[fut.key]
+                try:
+                    yield task, fut.result()
+                except ExploreError:
+                    raise
+                except Exception as exc:
+                    raise SweepError(f"chunk of {task.config.selector}, {task.config.agents} agents, "
+                                     f"reps {task.start}-{task.stop - 1} failed on the cluster: "
+                                     f"{type(exc).__name__}: {_one_line(exc)}") from exc
+        finally:
+            self.client.cancel([f for f in futures if not f.done()])
+
+
+def make_executor(kind: str = "local", workers: int | None = None, scheduler: str | None = None,
+                  registry: Registry | None = None):
+    """``local`` (``workers == 1``: in this process), or ``dask`` at ``scheduler``."""
+    if kind == "local":
+        if scheduler:
+            raise ExploreError("--scheduler is only for --executor dask")
+        if workers is not None and workers < 0:
+            raise ExploreError(f"workers must be at least 0, got {workers}")
+        if workers == 1:
+            return InProcessExecutor(registry)
+        return LocalExecutor(workers or None)
+    if kind == "dask":
+        if not scheduler:
+            raise ExploreError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
+        return DaskExecutor(scheduler)
+    raise ExploreError(f"unknown executor '{kind}' (valid: local, dask)")

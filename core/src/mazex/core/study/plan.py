@@ -1,0 +1,266 @@
+"""What a sweep runs: selector variants, cells, common-random-number seeds and chunks.
+
+A *variant* is a selector with one fixed set of resolved parameters. A *cell* is one variant at one
+(agents, size, obstacle_prob). Repetition ``r`` of a cell uses the seed :func:`rep_seed` derives
+from the sweep seed, size, obstacle probability, agent count and ``r`` -- never from the selector --
+so every method is run on the same mazes and starts (common random numbers).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from mazex.core.engine import ModelOptions
+from mazex.core.errors import ExploreError
+from mazex.core.experiment import ExperimentConfig, validate
+from mazex.core.plugins import Registry, default_registry
+
+#: The paper's methods in the order of its figures (SPEC section 8).
+PAPER_SELECTORS = ("nf", "cu-mnm", "cu-jgr", "cu-bso", "hedac", "cu-lvp")
+PAPER_AGENTS = (1, 2, 4, 6, 8, 10, 15, 20)
+PAPER_OBSTACLE_PROBS = (0.85, 0.15)
+
+#: The five metrics of the composite index and the Copeland comparison, and their direction.
+METRICS = ("exploration_time", "rounds", "exploration_cost", "exploration_efficiency",
+           "comm_cost_bits")
+HIGHER_IS_BETTER = frozenset({"exploration_efficiency"})
+
+
+def prob_key(obstacle_prob: float) -> int:
+    """The obstacle probability as an integer for seeding: ``round(p * 1e6)``."""
+    return int(round(float(obstacle_prob) * 1e6))
+
+
+def rep_seed(seed: int, size: int, obstacle_prob: float, agents: int, rep: int) -> int:
+    """The seed of repetition ``rep`` of every cell at (size, obstacle_prob, agents).
+
+    A stable hash (``numpy.random.SeedSequence``) of the five integers, as a 32-bit number, so it can
+    be passed to ``explore run --seed`` to replay one run.
+    """
+    words = [int(seed), int(size), prob_key(obstacle_prob), int(agents), int(rep)]
+    if min(words) < 0:
+        raise ExploreError(f"seed, size, obstacle probability, agents and rep must be >= 0, got {words}")
+    return int(np.random.SeedSequence(words).generate_state(1, dtype=np.uint32)[0])
+
+
+def params_json(params: dict) -> str:
+    """Canonical JSON of resolved parameters (sorted keys): the ``params`` column."""
+    return json.dumps(params, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A selector (canonical name) with one set of resolved parameters."""
+
+    selector: str
+    params: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def params_dict(self) -> dict:
+        return dict(self.params)
+
+    @property
+    def params_json(self) -> str:
+        return params_json(self.params_dict)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One variant at one (agents, size, obstacle_prob); its repetitions are the runs."""
+
+    variant: Variant
+    agents: int
+    size: int
+    obstacle_prob: float
+
+    def key(self, base: "Base") -> str:
+        """16 hex digits naming the cell's files; a hash of everything that determines its runs."""
+        ident = {"selector": self.variant.selector, "params": self.variant.params_dict,
+                 "agents": self.agents, "size": self.size, "p": prob_key(self.obstacle_prob),
+                 **base.as_dict()}
+        return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16]
+
+    def config(self, base: "Base") -> ExperimentConfig:
+        return ExperimentConfig(selector=self.variant.selector, partitioner=base.partitioner,
+                                comm=base.comm, agents=self.agents, size=self.size,
+                                obstacle_prob=self.obstacle_prob,
+                                selector_params=self.variant.params_dict,
+                                options=ModelOptions(view_range=base.view_range))
+
+
+@dataclass(frozen=True)
+class Base:
+    """What every cell of one dataset directory shares."""
+
+    seed: int = 0
+    partitioner: str = "voronoi"
+    comm: str = "broadcast"
+    view_range: int = 2
+
+    def as_dict(self) -> dict:
+        return {"seed": self.seed, "partitioner": self.partitioner, "comm": self.comm,
+                "view_range": self.view_range}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep: every selector variant x agents x size x obstacle_prob, ``reps`` repetitions each.
+
+    :param selectors: selector names (aliases allowed).
+    :param params: ``(name, values)`` pairs; ``name`` is a parameter name (it applies to every listed
+        selector that declares it) or ``selector.name`` (only that selector). Several values make
+        several variants; several parameters make their product.
+    :param label_params: name every variant by its parameters (``cu-lvp[lambda=0.3]``) even when a
+        selector has only one variant (used by ``tune``).
+    """
+
+    selectors: tuple[str, ...] = PAPER_SELECTORS
+    agents: tuple[int, ...] = PAPER_AGENTS
+    sizes: tuple[int, ...] = (30,)
+    obstacle_probs: tuple[float, ...] = PAPER_OBSTACLE_PROBS
+    reps: int = 500
+    seed: int = 0
+    partitioner: str = "voronoi"
+    comm: str = "broadcast"
+    view_range: int = 2
+    params: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    label_params: bool = False
+
+    @property
+    def base(self) -> Base:
+        return Base(self.seed, self.partitioner, self.comm, self.view_range)
+
+
+@dataclass
+class Plan:
+    """A resolved, validated sweep."""
+
+    spec: SweepSpec
+    base: Base
+    variants: list[Variant]
+    cells: list[Cell]
+    param_types: dict[str, type] = field(default_factory=dict)
+
+    @property
+    def total_runs(self) -> int:
+        return len(self.cells) * self.spec.reps
+
+
+def _dedupe(values: Sequence) -> list:
+    out = []
+    for v in values:
+        if v not in out:
+            out.append(v)
+    return out
+
+
+def _require(name: str, values: Sequence) -> None:
+    if not values:
+        raise ExploreError(f"{name} needs at least one value")
+
+
+def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
+    """Check a sweep and expand it into variants and cells.
+
+    :raises ExploreError: one line naming the bad input (unknown selector, empty list, bad count,
+        parameter no listed selector takes, a cell that :func:`mazex.core.validate` rejects).
+    """
+    registry = registry or default_registry()
+    _require("--selector", spec.selectors)
+    _require("--agents", spec.agents)
+    _require("--size", spec.sizes)
+    _require("--obstacle-prob", spec.obstacle_probs)
+    if spec.reps < 1:
+        raise ExploreError(f"reps must be at least 1, got {spec.reps}")
+    if spec.seed < 0:
+        raise ExploreError(f"seed must be at least 0, got {spec.seed}")
+    for p in spec.obstacle_probs:
+        if not (0.0 <= p <= 1.0) or math.isnan(p):
+            raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")
+    partitioner = registry.get("partitioner", spec.partitioner).name
+    comm = registry.get("comm", spec.comm).name
+    base = Base(spec.seed, partitioner, comm, spec.view_range)
+    selectors = _dedupe([registry.get("selector", s.strip()).name for s in spec.selectors])
+
+    # which parameter values apply to which selector
+    per_selector: dict[str, dict[str, tuple[str, ...]]] = {s: {} for s in selectors}
+    for name, values in spec.params:
+        if not values:
+            raise ExploreError(f"--param {name} needs at least one value")
+        target, dot, pname = name.rpartition(".")
+        if dot:
+            sel = registry.get("selector", target).name
+            if sel not in per_selector:
+                raise ExploreError(f"--param {name}: selector '{target}' is not in --selector")
+            targets = [sel]
+        else:
+            pname = name
+            targets = [s for s in selectors
+                       if pname in {p.name for p in registry.get("selector", s).cls.params_spec}]
+            if not targets:
+                raise ExploreError(f"no selector in --selector takes parameter '{pname}'")
+        for sel in targets:
+            per_selector[sel][pname] = tuple(values)
+
+    variants: list[Variant] = []
+    param_types: dict[str, type] = {}
+    for sel in selectors:
+        entry = registry.get("selector", sel)
+        for p in entry.cls.params_spec:
+            old = param_types.get(p.name)
+            if old is None or old is p.type:
+                param_types[p.name] = p.type
+            elif {old, p.type} <= {int, float}:
+                param_types[p.name] = float
+            else:
+                param_types[p.name] = str
+        names = list(per_selector[sel])
+        for combo in itertools.product(*(per_selector[sel][n] for n in names)):
+            resolved = registry.create("selector", sel, dict(zip(names, combo))).params
+            v = Variant(sel, tuple(sorted(resolved.items())))
+            if v not in variants:
+                variants.append(v)
+
+    agents = _dedupe([int(a) for a in spec.agents])
+    sizes = _dedupe([int(s) for s in spec.sizes])
+    probs = _dedupe([float(p) for p in spec.obstacle_probs])
+    cells = []
+    for v in variants:
+        for size in sizes:
+            for p in probs:
+                for a in agents:
+                    cell = Cell(v, a, size, p)
+                    validate(cell.config(base), registry)
+                    cells.append(cell)
+    return Plan(spec, base, variants, cells, param_types)
+
+
+def chunk_ranges(missing: Sequence[int], chunk: int) -> list[tuple[int, int]]:
+    """Split sorted missing reps into ``[start, stop)`` ranges of consecutive reps, at most ``chunk``
+    long."""
+    out: list[tuple[int, int]] = []
+    start = prev = None
+    for r in missing:
+        if start is None:
+            start = prev = r
+        elif r == prev + 1 and r - start < chunk:
+            prev = r
+        else:
+            out.append((start, prev + 1))
+            start = prev = r
+    if start is not None:
+        out.append((start, prev + 1))
+    return out
+
+
+def auto_chunk(runs_to_do: int, slots: int, cap: int = 50) -> int:
+    """Reps per chunk: about eight chunks per worker slot, at most ``cap`` (a batch is faster per run
+    than single runs, smaller chunks balance the load and lose less on a kill)."""
+    return max(1, min(cap, math.ceil(runs_to_do / max(1, slots * 8))))

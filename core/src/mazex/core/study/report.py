@@ -1,0 +1,283 @@
+"""``explore report``: tables, figures and a self-contained ``index.html`` from a sweep's dataset.
+
+Files written to the report directory:
+
+- ``summary.csv`` / ``summary.md``: per (selector, size, obstacle_prob, agents, metric) n, mean,
+  std, sem and the 95% confidence interval of the mean.
+- ``metrics.png`` (``metrics-size<N>.png`` per size when there are several): the paper's figure.
+- ``composite.csv`` / ``composite.md`` / ``composite.png``: the composite index (SPEC section 8).
+- ``paired.csv`` / ``paired.md``: every method against the baseline on the identical mazes.
+- ``anim-<selector>.gif``: one animation per method on the same maze, when ``mazex.core.animate``
+  is installed.
+- ``index.html``: all of the above, with relative links only (opens from disk, no network).
+"""
+
+from __future__ import annotations
+
+import html
+import importlib
+import json
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from mazex.core.engine import ModelOptions
+from mazex.core.errors import ExploreError
+from mazex.core.experiment import ExperimentConfig
+from mazex.core.study import figures
+from mazex.core.study.plan import METRICS
+from mazex.core.study.stats import (cell_means, composite_index, method_order, ok_runs, paired,
+                                    summarize, with_methods)
+from mazex.core.study.store import check_out_dir
+from mazex.core.study.sweep import load_runs
+
+SHORT = {"exploration_time": "time (s)", "rounds": "rounds", "exploration_cost": "cost",
+         "exploration_efficiency": "efficiency", "comm_cost_bits": "comm (bits)"}
+
+
+# --------------------------------------------------------------------------- small table renderer
+def _num(v, digits: int = 4) -> str:
+    if v is None or (isinstance(v, float) and v != v):
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}"
+    return str(v)
+
+
+def to_markdown(headers: list[str], rows: list[list[str]]) -> str:
+    def esc(s):
+        return str(s).replace("|", "\\|")
+    out = ["| " + " | ".join(esc(h) for h in headers) + " |",
+           "| " + " | ".join("---" for _ in headers) + " |"]
+    out += ["| " + " | ".join(esc(c) for c in r) + " |" for r in rows]
+    return "\n".join(out) + "\n"
+
+
+def to_html(headers: list[str], rows: list[list[str]]) -> str:
+    head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
+    body = "\n".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>"
+                     for r in rows)
+    return f"<table>\n<thead><tr>{head}</tr></thead>\n<tbody>\n{body}\n</tbody>\n</table>\n"
+
+
+def summary_table(summary: pd.DataFrame, methods: list[str]) -> tuple[list[str], list[list[str]]]:
+    """Wide: a row per (selector, cell), ``mean ± half-width of the 95% CI`` per main metric."""
+    headers = ["selector", "size", "obstacle_prob", "agents", "n"] + [SHORT[m] for m in METRICS]
+    s = summary[summary["metric"].isin(METRICS)]
+    rows = []
+    order = {m: i for i, m in enumerate(methods)}
+    keyed = s.assign(_o=s["selector"].map(order)).sort_values(["size", "obstacle_prob", "agents", "_o"],
+                                                              ascending=[True, False, True, True])
+    for (size, p, a, _o, sel), g in keyed.groupby(["size", "obstacle_prob", "agents", "_o", "selector"],
+                                                  sort=False):
+        by = g.set_index("metric")
+        cells = []
+        for m in METRICS:
+            mean, hi = by.loc[m, "mean"], by.loc[m, "ci_high"]
+            half = hi - mean
+            cells.append(_num(mean) + ("" if half != half else f" ± {_num(half, 2)}"))
+        rows.append([sel, str(size), f"{p:g}", str(a), str(int(by["n"].max()))] + cells)
+    return headers, rows
+
+
+def composite_table(comp: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    headers = ["size", "obstacle_prob", "agents", "selector", "score"] + \
+        [f"rank {SHORT[m]}" for m in METRICS]
+    rows = [[str(r["size"]), f"{r['obstacle_prob']:g}", str(r["agents"]), r["selector"],
+             _num(float(r["score"]))] + [_num(float(r[f"rank_{m}"])) for m in METRICS]
+            for _, r in comp.iterrows()]
+    return headers, rows
+
+
+def paired_table(pair: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    headers = ["selector", "baseline", "size", "obstacle_prob", "agents", "metric", "n",
+               "mean diff", "95% CI", "Wilcoxon p"]
+    rows = [[r["selector"], r["baseline"], str(r["size"]), f"{r['obstacle_prob']:g}",
+             str(r["agents"]), SHORT.get(r["metric"], r["metric"]), str(r["n"]),
+             _num(r["mean_diff"]), f"[{_num(r['ci_low'])}, {_num(r['ci_high'])}]",
+             _num(r["p_wilcoxon"], 3)] for _, r in pair.iterrows()]
+    return headers, rows
+
+
+# --------------------------------------------------------------------------- animations
+def _slug(label: str) -> str:
+    return re.sub(r"[^A-Za-z0-9.=-]+", "_", label).strip("_")
+
+
+def _animation_cell(df: pd.DataFrame) -> tuple[int, float, int]:
+    size = int(sorted(df["size"].unique())[0])
+    probs = sorted(df[df["size"] == size]["obstacle_prob"].unique(), reverse=True)
+    agents = sorted(df[(df["size"] == size) & (df["obstacle_prob"] == probs[0])]["agents"].unique())
+    return size, float(probs[0]), int(agents[(len(agents) - 1) // 2])
+
+
+def animations(df: pd.DataFrame, methods: list[str], out: Path) -> tuple[list[tuple[str, str, int]], str]:
+    """One GIF per method on the same maze (the first rep of one cell), if ``mazex.core.animate``
+    exists. Returns ``([(method, file, frames)], note)``."""
+    try:
+        animate = importlib.import_module("mazex.core.animate")
+    except ModuleNotFoundError as exc:
+        if exc.name in ("mazex.core.animate",):
+            return [], "Animations skipped: the module mazex.core.animate is not installed yet."
+        return [], f"Animations skipped: mazex.core.animate failed to import ({exc})."
+    animate_run = getattr(animate, "animate_run", None)
+    if animate_run is None:
+        return [], "Animations skipped: mazex.core.animate has no animate_run."
+    size, p, agents = _animation_cell(df)
+    cell = df[(df["size"] == size) & (df["obstacle_prob"] == p) & (df["agents"] == agents)]
+    rep0 = int(cell["rep"].min())
+    seed = None
+    made, problems = [], []
+    for method in methods:
+        rows = cell[(cell["method"] == method) & (cell["rep"] == rep0)]
+        if rows.empty:
+            continue
+        r = rows.iloc[0]
+        seed = int(r["seed"])
+        config = ExperimentConfig(selector=r["selector"], partitioner=r["partitioner"], comm=r["comm"],
+                                  agents=int(r["agents"]), size=int(r["size"]),
+                                  obstacle_prob=float(r["obstacle_prob"]),
+                                  selector_params=json.loads(r["params"]),
+                                  options=ModelOptions(view_range=int(r["view_range"])))
+        name = f"anim-{_slug(method)}.gif"
+        try:
+            frames = int(animate_run(config, seed, out / name))
+        except Exception as exc:  # an animation is a bonus: never fail the report over it
+            problems.append(f"{method}: {type(exc).__name__}: {exc}")
+            continue
+        made.append((method, name, frames))
+    note = (f"Every method on the same maze: size {size}, obstacle_prob {p:g}, {agents} agents, "
+            f"seed {seed} (rep {rep0}).")
+    if problems:
+        note += " Not animated: " + "; ".join(problems)
+    return made, note
+
+
+# --------------------------------------------------------------------------- the report
+@dataclass
+class ReportResult:
+    out: Path
+    files: list[Path] = field(default_factory=list)
+    runs: int = 0
+    failed: int = 0
+    animation_note: str = ""
+
+
+CSS = """body{font-family:sans-serif;margin:2em;max-width:80em}
+table{border-collapse:collapse;font-size:0.85em;margin:0.5em 0 1.5em}
+td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}
+td:first-child,th:first-child{text-align:left}
+img{max-width:100%}
+.anims{display:flex;flex-wrap:wrap;gap:1em}
+.anims figure{margin:0;text-align:center}
+details{margin-bottom:1em}"""
+
+
+def make_report(dataset: Path | str, out: Path | str, baseline: str | None = None,
+                animate: bool = True) -> ReportResult:
+    """Write the report of the sweep dataset ``dataset`` into the directory ``out``.
+
+    :param baseline: the method of the paired comparisons (default: ``nf`` when present, else the
+        paired comparisons are skipped).
+    :param animate: make the animations when ``mazex.core.animate`` exists.
+    :raises ExploreError: no dataset, ``out`` is a file, ``baseline`` not in the dataset.
+    """
+    out = Path(out)
+    check_out_dir(out)
+    where, data = out.resolve(), Path(dataset).resolve()
+    inside = where.relative_to(data).parts if where.is_relative_to(data) else None
+    if inside is not None and not (inside and inside[0].startswith(("_", "."))):
+        raise ExploreError(f"--out {out} is inside the dataset {dataset}, where it would be read as "
+                           "data; use another directory (or a '_'-prefixed one inside it)")
+    runs = load_runs(dataset)
+    df = with_methods(runs)
+    methods = method_order(df["method"])
+    if baseline is not None and baseline not in methods:
+        raise ExploreError(f"baseline '{baseline}' is not in the dataset (methods: {', '.join(methods)})")
+    out.mkdir(parents=True, exist_ok=True)
+    result = ReportResult(out, runs=len(df), failed=len(df) - len(ok_runs(df)))
+    files = result.files
+
+    def write(name: str, text: str) -> Path:
+        path = out / name
+        path.write_text(text)
+        files.append(path)
+        return path
+
+    summary = summarize(df)
+    summary.to_csv(out / "summary.csv", index=False)
+    files.append(out / "summary.csv")
+    s_head, s_rows = summary_table(summary, methods)
+    write("summary.md", "# Per-cell statistics (mean ± half-width of the 95% CI)\n\n"
+          + to_markdown(s_head, s_rows))
+
+    sizes = sorted(int(s) for s in df["size"].unique())
+
+    def per_size(stem: str, size: int) -> str:
+        return f"{stem}.png" if len(sizes) == 1 else f"{stem}-size{size}.png"
+
+    metric_pngs = []
+    for size in sizes:
+        metric_pngs.append(figures.metrics_figure(summary, methods, size, out / per_size("metrics", size)))
+    files += metric_pngs
+
+    means = cell_means(df)
+    comp = composite_index(means)
+    comp.to_csv(out / "composite.csv", index=False)
+    files.append(out / "composite.csv")
+    c_head, c_rows = composite_table(comp)
+    write("composite.md", "# Composite index (higher is better)\n\n" + to_markdown(c_head, c_rows))
+    comp_pngs = [figures.composite_figure(comp, methods, size, out / per_size("composite", size))
+                 for size in sizes]
+    files += comp_pngs
+
+    if baseline is None and "nf" in methods and len(methods) > 1:
+        baseline = "nf"
+    pair_html = "<p>No paired comparisons: no baseline (pass --baseline NAME).</p>"
+    if baseline is not None:
+        pair = paired(df, baseline)
+        pair.to_csv(out / "paired.csv", index=False)
+        files.append(out / "paired.csv")
+        p_head, p_rows = paired_table(pair)
+        write("paired.md", f"# Paired comparisons against {baseline} (method - baseline, same mazes)\n\n"
+              + to_markdown(p_head, p_rows))
+        pair_html = (f"<p>Each method minus <b>{html.escape(baseline)}</b> on the identical mazes "
+                     "(pairs by size, obstacle_prob, agents, rep): mean difference, its 95% interval "
+                     "and the two-sided Wilcoxon signed-rank p-value (1 when every difference is 0). "
+                     "<a href=\"paired.csv\">paired.csv</a>, <a href=\"paired.md\">paired.md</a></p>"
+                     + to_html(p_head, p_rows))
+
+    anims, note = ([], "Animations not requested.")
+    if animate:
+        anims, note = animations(df, methods, out)
+    files += [out / name for _, name, _ in anims]
+    result.animation_note = note
+
+    parts = [f"<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+             f"<title>mazex study report</title><style>{CSS}</style></head><body>",
+             "<h1>mazex study report</h1>",
+             f"<p>{result.runs} runs of {len(methods)} methods "
+             f"({html.escape(', '.join(methods))}); sizes {', '.join(map(str, sizes))}; "
+             f"{result.failed} failed runs (left out of every statistic).</p>",
+             "<h2>Metrics</h2><p>Mean with standard-deviation error bars; exploration time on a log "
+             "axis. <a href=\"summary.csv\">summary.csv</a>, <a href=\"summary.md\">summary.md</a></p>"]
+    parts += [f"<p><img src=\"{p.name}\" alt=\"metrics\"></p>" for p in metric_pngs]
+    parts += ["<h2>Composite index</h2><p>Per (size, obstacle_prob, agents): min-max scaled means, "
+              "ranked per metric with the best method getting n points; the score is the sum over "
+              "time, rounds, cost, efficiency and communication (higher is better). "
+              "<a href=\"composite.csv\">composite.csv</a></p>"]
+    parts += [f"<p><img src=\"{p.name}\" alt=\"composite index\"></p>" for p in comp_pngs]
+    parts += ["<details open><summary>table</summary>", to_html(c_head, c_rows), "</details>",
+              "<h2>Paired comparisons</h2>", pair_html,
+              "<h2>Per-cell statistics</h2><p>mean ± half-width of the 95% confidence interval.</p>",
+              to_html(s_head, s_rows), "<h2>Animations</h2>", f"<p>{html.escape(note)}</p>"]
+    if anims:
+        parts.append("<div class=\"anims\">" + "".join(
+            f"<figure><img src=\"{html.escape(name)}\" alt=\"{html.escape(m)}\">"
+            f"<figcaption>{html.escape(m)} ({frames} frames)</figcaption></figure>"
+            for m, name, frames in anims) + "</div>")
+    parts.append("</body></html>\n")
+    write("index.html", "\n".join(parts))
+    return result

@@ -1,0 +1,270 @@
+"""Statistics of a sweep's runs: per-cell summaries, the composite index and the Copeland comparison
+of SPEC section 8, and paired comparisons against a baseline on the identical mazes.
+
+A *cell* here is (size, obstacle_prob, agents); a *method* is a selector variant, labelled by
+:func:`method_labels` (the selector's name, with the parameters that vary when one selector has
+several variants: ``cu-lvp[lambda=0.3]``). Output tables name the method column ``selector``.
+
+Conventions (documented in the README):
+
+- Composite index: per (size, obstacle_prob, agents), each of the five metrics' means is min-max
+  scaled across the methods (``(v - min) / (max - min)``, 0 for all when they are equal) and turned
+  into a *goodness* (the scaled value for efficiency, ``1 - scaled`` for time, rounds, cost and
+  comm). The methods are ranked per metric by goodness with **the best getting ``n_methods``
+  points and the worst 1**; tied methods share the mean of their places (a metric on which all
+  methods are equal gives every one ``(n+1)/2``). The score is the sum of the five ranks, so higher
+  is better, from 5 to ``5 * n_methods``.
+- Copeland: for every pair of candidates and every (size, agents, obstacle_prob, metric) cell of
+  means, the better mean scores +1 and the other -1 (equal means: 0 each). Candidates are ranked by
+  total (rank 1 = best; equal totals share the better rank).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from itertools import combinations
+
+import numpy as np
+import pandas as pd
+
+from mazex.core.errors import ExploreError
+from mazex.core.study.plan import HIGHER_IS_BETTER, METRICS, PAPER_SELECTORS
+
+CELL = ["size", "obstacle_prob", "agents"]
+SUMMARY_METRICS = METRICS + ("map_quality", "coverage", "overlap", "compute_seconds")
+METRIC_LABELS = {
+    "exploration_time": "exploration time (s)", "rounds": "rounds",
+    "exploration_cost": "exploration cost (moves)", "exploration_efficiency": "efficiency",
+    "comm_cost_bits": "communication (bits)", "map_quality": "map quality", "coverage": "coverage",
+    "overlap": "overlap", "compute_seconds": "compute seconds",
+}
+
+
+def _fmt_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return format(v, "g")
+    return str(v)
+
+
+def method_labels(df: pd.DataFrame, always_params: bool = False) -> pd.Series:
+    """A method label per run: the selector, plus ``[k=v,...]`` for the parameters that differ
+    between that selector's variants in ``df`` (always, with ``always_params``)."""
+    labels: dict[tuple[str, str], str] = {}
+    for sel, group in df.groupby("selector", sort=False):
+        combos = list(dict.fromkeys(group["params"]))
+        dicts = [json.loads(c) for c in combos]
+        keys = sorted({k for d in dicts for k in d})
+        varying = [k for k in keys if len({json.dumps(d.get(k)) for d in dicts}) > 1]
+        for c, d in zip(combos, dicts):
+            if varying or (always_params and len(combos) > 1):
+                inner = ",".join(f"{k}={_fmt_value(d.get(k))}" for k in varying)
+                labels[(sel, c)] = f"{sel}[{inner}]"
+            else:
+                labels[(sel, c)] = sel
+    return pd.Series([labels[(s, p)] for s, p in zip(df["selector"], df["params"])],
+                     index=df.index, name="method")
+
+
+def method_order(labels) -> list[str]:
+    """The paper's methods first, in its order, then the others by name; a selector's variants by
+    their parameter values (numbers numerically)."""
+    def value(text: str):
+        try:
+            return (0, float(text), "")
+        except ValueError:
+            return (1, 0.0, text)
+
+    def key(label: str):
+        sel, _, rest = label.partition("[")
+        values = [value(kv.partition("=")[2]) for kv in rest.rstrip("]").split(",")] if rest else []
+        return (PAPER_SELECTORS.index(sel) if sel in PAPER_SELECTORS else len(PAPER_SELECTORS), sel,
+                values, label)
+    return sorted(dict.fromkeys(labels), key=key)
+
+
+def ok_runs(df: pd.DataFrame) -> pd.DataFrame:
+    """Runs without an error (a plugin that raised); round-capped runs stay (they are results)."""
+    if "error" not in df:
+        return df
+    return df[df["error"].isna()]
+
+
+def with_methods(df: pd.DataFrame, always_params: bool = False) -> pd.DataFrame:
+    """``df`` with a ``method`` column."""
+    out = df.copy()
+    out["method"] = method_labels(df, always_params) if len(df) else pd.Series(dtype=str)
+    return out
+
+
+def _t975(n: int) -> float:
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, n - 1)) if n >= 2 else math.nan
+
+
+def summarize(df: pd.DataFrame, metrics=SUMMARY_METRICS) -> pd.DataFrame:
+    """Per (method, size, obstacle_prob, agents, metric): n, mean, std, sem and the 95% confidence
+    interval of the mean (Student t). ``df`` needs a ``method`` column; failed runs are left out."""
+    df = ok_runs(df)
+    rows = []
+    for (method, size, p, a), g in df.groupby(["method", *CELL], sort=True):
+        for m in metrics:
+            x = pd.to_numeric(g[m], errors="coerce").dropna().to_numpy(dtype=float)
+            n = len(x)
+            mean = float(x.mean()) if n else math.nan
+            std = float(x.std(ddof=1)) if n >= 2 else math.nan
+            sem = std / math.sqrt(n) if n >= 2 else math.nan
+            half = _t975(n) * sem
+            rows.append({"selector": method, "size": size, "obstacle_prob": p, "agents": a,
+                         "metric": m, "n": n, "mean": mean, "std": std, "sem": sem,
+                         "ci_low": mean - half, "ci_high": mean + half})
+    return pd.DataFrame(rows, columns=["selector", *CELL, "metric", "n", "mean", "std", "sem",
+                                       "ci_low", "ci_high"])
+
+
+def cell_means(df: pd.DataFrame, metrics=METRICS) -> pd.DataFrame:
+    """One row per (method, size, obstacle_prob, agents) with each metric's mean, as ``selector``."""
+    df = ok_runs(df)
+    means = df.groupby(["method", *CELL], sort=True)[list(metrics)].mean().reset_index()
+    return means.rename(columns={"method": "selector"})
+
+
+def _ranks_best_high(goodness: np.ndarray) -> np.ndarray:
+    from scipy.stats import rankdata
+
+    return rankdata(goodness, method="average")  # ascending: the best (largest) gets n
+
+
+def composite_index(means: pd.DataFrame, metrics=METRICS) -> pd.DataFrame:
+    """The composite index of SPEC section 8 from a table of means (columns ``selector``, ``size``,
+    ``obstacle_prob``, ``agents`` and the metrics); see the module docstring for the convention.
+
+    Returns ``size, obstacle_prob, agents, selector, score`` and per metric ``scaled_<m>`` and
+    ``rank_<m>``, sorted by cell then score (best first).
+    """
+    cell = [c for c in CELL if c in means.columns]
+    parts = []
+    for _, g in means.groupby(cell, sort=True):
+        g = g.dropna(subset=list(metrics)).copy()
+        if g.empty:
+            continue
+        score = np.zeros(len(g))
+        for m in metrics:
+            v = g[m].to_numpy(dtype=float)
+            lo, hi = v.min(), v.max()
+            scaled = (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
+            goodness = scaled if m in HIGHER_IS_BETTER else 1.0 - scaled
+            ranks = _ranks_best_high(goodness)
+            g[f"scaled_{m}"] = scaled
+            g[f"rank_{m}"] = ranks
+            score += ranks
+        g["score"] = score
+        parts.append(g)
+    columns = [*cell, "selector", "score", *(f"rank_{m}" for m in metrics),
+               *(f"scaled_{m}" for m in metrics)]
+    if not parts:
+        return pd.DataFrame(columns=columns)
+    out = pd.concat(parts)[columns]
+    out = out.sort_values([*cell, "score", "selector"], ascending=[True] * len(cell) + [False, True])
+    return out.reset_index(drop=True)
+
+
+def copeland(means: pd.DataFrame, metrics=METRICS, order: list[str] | None = None
+             ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The Copeland comparison of SPEC section 8 from a table of means.
+
+    :param order: the candidates' order (default: as they come in ``means``); it orders ``pairs``
+        and breaks ties in ``table``.
+    :returns: ``(table, pairs)``: ``table`` has ``selector, wins, losses, ties, score, rank`` (best
+        first); ``pairs`` is the matrix of net scores of the row candidate against the column one.
+    """
+    cell = [c for c in CELL if c in means.columns]
+    present = list(dict.fromkeys(means["selector"]))
+    candidates = [c for c in (order or []) if c in present]
+    candidates += [c for c in present if c not in candidates]
+    idx = {c: i for i, c in enumerate(candidates)}
+    n = len(candidates)
+    wins = np.zeros(n, int)
+    losses = np.zeros(n, int)
+    ties = np.zeros(n, int)
+    net = np.zeros((n, n), int)
+    for _, g in means.groupby(cell, sort=True):
+        for m in metrics:
+            vals = {s: float(v) for s, v in zip(g["selector"], g[m]) if not pd.isna(v)}
+            for a, b in combinations(sorted(vals, key=idx.get), 2):
+                va, vb = vals[a], vals[b]
+                if va == vb:
+                    ties[idx[a]] += 1
+                    ties[idx[b]] += 1
+                    continue
+                a_better = va > vb if m in HIGHER_IS_BETTER else va < vb
+                win, lose = (a, b) if a_better else (b, a)
+                wins[idx[win]] += 1
+                losses[idx[lose]] += 1
+                net[idx[win], idx[lose]] += 1
+                net[idx[lose], idx[win]] -= 1
+    table = pd.DataFrame({"selector": candidates, "wins": wins, "losses": losses, "ties": ties,
+                          "score": wins - losses})
+    table["rank"] = table["score"].rank(method="min", ascending=False).astype(int)
+    table = table.sort_values("rank", kind="stable").reset_index(drop=True)
+    pairs = pd.DataFrame(net, index=pd.Index(candidates, name="selector"), columns=candidates)
+    return table, pairs
+
+
+def wilcoxon_p(d: np.ndarray) -> float:
+    """Two-sided Wilcoxon signed-rank p-value of paired differences; 1.0 when every difference is
+    zero (zeros are dropped, as in Wilcoxon's original test)."""
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(d, dtype=float)
+    d = d[~np.isnan(d)]
+    if not np.any(d != 0):
+        return 1.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return float(wilcoxon(d, zero_method="wilcox").pvalue)
+
+
+def paired(df: pd.DataFrame, baseline: str, metrics=METRICS) -> pd.DataFrame:
+    """Every other method against ``baseline`` on the identical mazes: pairs by (size,
+    obstacle_prob, agents, rep); per cell and metric the mean difference (method - baseline), its 95%
+    interval (Student t on the differences) and the Wilcoxon signed-rank p-value.
+
+    :raises ExploreError: ``baseline`` is not a method of ``df``, or a pair's seeds differ.
+    """
+    df = ok_runs(df)
+    methods = method_order(df["method"])
+    if baseline not in methods:
+        raise ExploreError(f"baseline '{baseline}' is not in the dataset (methods: {', '.join(methods)})")
+    keys = [*CELL, "rep"]
+    base = df[df["method"] == baseline][keys + ["seed", *metrics]]
+    rows = []
+    for method in methods:
+        if method == baseline:
+            continue
+        other = df[df["method"] == method][keys + ["seed", *metrics]]
+        merged = other.merge(base, on=keys, suffixes=("", "_base"))
+        if (merged["seed"] != merged["seed_base"]).any():
+            raise ExploreError(f"runs of {method} and {baseline} with the same rep have different "
+                               "seeds: not a common-random-numbers sweep")
+        for (size, p, a), g in merged.groupby(CELL, sort=True):
+            for m in metrics:
+                x = g[m].to_numpy(dtype=float)
+                y = g[f"{m}_base"].to_numpy(dtype=float)
+                d = x - y
+                n = len(d)
+                mean = float(d.mean())
+                std = float(d.std(ddof=1)) if n >= 2 else math.nan
+                half = _t975(n) * std / math.sqrt(n) if n >= 2 else math.nan
+                rows.append({"selector": method, "baseline": baseline, "size": size,
+                             "obstacle_prob": p, "agents": a, "metric": m, "n": n,
+                             "mean": float(x.mean()), "baseline_mean": float(y.mean()),
+                             "mean_diff": mean, "ci_low": mean - half, "ci_high": mean + half,
+                             "p_wilcoxon": wilcoxon_p(d)})
+    return pd.DataFrame(rows, columns=["selector", "baseline", *CELL, "metric", "n", "mean",
+                                       "baseline_mean", "mean_diff", "ci_low", "ci_high",
+                                       "p_wilcoxon"])

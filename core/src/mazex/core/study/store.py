@@ -1,0 +1,237 @@
+"""The sweep's dataset directory: Parquet chunk files that ``pandas.read_parquet(DIR)`` reads.
+
+Layout of ``DIR``:
+
+- ``part-<selector>-<cellkey>-<start>-<stop>.parquet``: the runs of reps ``[start, stop)`` of one
+  cell (``cellkey`` is :meth:`Cell.key`, 16 hex digits). Every file has the same schema.
+- ``_sweep.json``: the manifest (the shared seed, partitioner, comm, view range, the parameter
+  columns); ``_``-prefixed names are ignored by pyarrow.
+- ``.lock``: held (``flock``) by the sweep writing the directory; ``.tmp-*``: a file being written.
+
+A chunk file is written under a ``.tmp-`` name, flushed to disk and renamed into place with
+``os.replace``, so no partial file is ever visible. What is finished is read from the file names
+alone, so a killed sweep resumes exactly where it stopped, whatever chunk size it used.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any, Iterable
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from mazex.core.errors import ExploreError
+from mazex.core.study.plan import Base, Cell
+
+try:  # advisory locking (POSIX)
+    import fcntl
+except ImportError:  # pragma: no cover
+    fcntl = None
+
+MANIFEST = "_sweep.json"
+LOCK = ".lock"
+TMP_PREFIX = ".tmp-"
+FORMAT = 1
+PART_RE = re.compile(r"^part-(?:[a-z0-9-]*-)?(?P<key>[0-9a-f]{16})-(?P<start>\d+)-(?P<stop>\d+)\.parquet$")
+
+#: The columns of every run row, in order (then the ``param_*`` columns, sorted). A key of a
+#: ``run_batch`` row that is not listed here is not stored: add it here when a metric is added.
+BASE_SCHEMA = pa.schema([
+    ("selector", pa.string()), ("partitioner", pa.string()), ("comm", pa.string()),
+    ("size", pa.int64()), ("rows", pa.int64()), ("cols", pa.int64()),
+    ("obstacle_prob", pa.float64()), ("agents", pa.int64()), ("view_range", pa.int64()),
+    ("params", pa.string()), ("seed", pa.int64()), ("rep", pa.int64()),
+    ("rounds", pa.int64()), ("exploration_cost", pa.int64()),
+    ("exploration_efficiency", pa.float64()), ("map_quality", pa.float64()),
+    ("comm_cost_bits", pa.int64()), ("compute_seconds", pa.float64()),
+    ("exploration_time", pa.float64()), ("completed", pa.bool_()), ("coverage", pa.float64()),
+    ("rounds_to_90", pa.int64()), ("rounds_to_99", pa.int64()),
+    ("agent_distance", pa.list_(pa.int64())), ("distance_balance", pa.float64()),
+    ("overlap", pa.float64()), ("coverage_curve", pa.list_(pa.float64())), ("error", pa.string()),
+])
+TIMING_COLUMNS = ("compute_seconds", "exploration_time")
+_ARROW_OF = {float: "double", int: "int64", bool: "bool", str: "string"}
+
+
+def param_column(name: str) -> str:
+    return f"param_{name}"
+
+
+def _arrow_type(name: str) -> pa.DataType:
+    return {"double": pa.float64(), "int64": pa.int64(), "bool": pa.bool_(),
+            "string": pa.string()}[name]
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-")[:40]
+
+
+def part_name(cell: Cell, key: str, start: int, stop: int) -> str:
+    slug = _slug(cell.variant.selector)
+    return f"part-{slug + '-' if slug else ''}{key}-{start:06d}-{stop:06d}.parquet"
+
+
+def _atomic_write_bytes(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _atomic_write_table(path: Path, table: pa.Table) -> None:
+    tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
+    pq.write_table(table, tmp)
+    with open(tmp, "rb") as f:
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def check_out_dir(out: Path) -> None:
+    """A path that exists must be a directory."""
+    if out.exists() and not out.is_dir():
+        raise ExploreError(f"{out} is a file, not a directory")
+
+
+class Store:
+    """An open, locked dataset directory. Use as a context manager."""
+
+    def __init__(self, out: Path | str, base: Base, param_types: dict[str, type]):
+        self.out = Path(out)
+        self.base = base
+        self._wanted = {param_column(n): _ARROW_OF[t] for n, t in param_types.items()}
+        self._lock_fd = None
+        self.schema: pa.Schema | None = None
+
+    # ---------------------------------------------------------------- opening
+    def __enter__(self) -> "Store":
+        check_out_dir(self.out)
+        try:
+            self.out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ExploreError(f"cannot create {self.out}: {exc.strerror}") from None
+        self._lock()
+        try:
+            self._clean_tmp()
+            self._open_manifest()
+        except BaseException:
+            self._unlock()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._unlock()
+
+    def _lock(self) -> None:
+        fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        if fcntl is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                os.close(fd)
+                raise ExploreError(f"another sweep is writing to {self.out}") from None
+        self._lock_fd = fd
+
+    def _unlock(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # releases the flock
+            self._lock_fd = None
+
+    def _clean_tmp(self) -> None:
+        for p in self.out.iterdir():
+            if p.name.startswith(TMP_PREFIX):
+                p.unlink(missing_ok=True)
+
+    def part_files(self) -> list[Path]:
+        return sorted(p for p in self.out.iterdir() if PART_RE.match(p.name))
+
+    def _open_manifest(self) -> None:
+        path = self.out / MANIFEST
+        if path.exists():
+            try:
+                manifest = json.loads(path.read_text())
+            except (OSError, ValueError) as exc:
+                raise ExploreError(f"{path} is not a sweep manifest: {exc}") from None
+            old = manifest.get("base", {})
+            if old != self.base.as_dict():
+                diff = ", ".join(f"{k} {old.get(k)!r} (now {v!r})"
+                                 for k, v in self.base.as_dict().items() if old.get(k) != v)
+                raise ExploreError(f"{self.out} holds a sweep with {diff}; use another --out")
+            columns = dict(manifest.get("param_columns", {}))
+        else:
+            visible = [p.name for p in self.out.iterdir()
+                       if not p.name.startswith((".", "_"))]
+            if visible:
+                raise ExploreError(f"{self.out} is not empty and holds no sweep "
+                                   f"(found {visible[0]}); use a new directory")
+            columns = {}
+        for name, arrow in self._wanted.items():
+            have = columns.get(name)
+            if have is None:
+                columns[name] = arrow
+            elif have != arrow:
+                if {have, arrow} <= {"int64", "double"}:
+                    columns[name] = "double"
+                else:
+                    columns[name] = "string"
+        self.schema = pa.schema(list(BASE_SCHEMA) +
+                                [(n, _arrow_type(columns[n])) for n in sorted(columns)])
+        self._migrate()
+        manifest = {"format": FORMAT, "base": self.base.as_dict(), "param_columns": columns}
+        _atomic_write_bytes(path, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
+
+    def _migrate(self) -> None:
+        """Give every existing file the current schema (new parameter columns, as nulls), so that
+        readers that take the schema from one file see every column."""
+        for p in self.part_files():
+            old = pq.read_schema(p)
+            if old.equals(self.schema, check_metadata=False):
+                continue
+            table = pq.read_table(p)
+            columns = []
+            for f in self.schema:
+                if f.name in table.column_names:
+                    columns.append(table[f.name].cast(f.type))
+                else:
+                    columns.append(pa.nulls(table.num_rows, f.type))
+            _atomic_write_table(p, pa.Table.from_arrays(columns, schema=self.schema))
+
+    # ---------------------------------------------------------------- contents
+    def done(self) -> dict[str, set[int]]:
+        """Finished reps per cell key (from the file names)."""
+        out: dict[str, set[int]] = {}
+        for p in self.part_files():
+            m = PART_RE.match(p.name)
+            out.setdefault(m["key"], set()).update(range(int(m["start"]), int(m["stop"])))
+        return out
+
+    def write(self, cell: Cell, key: str, start: int, stop: int, records: list[dict[str, Any]]) -> Path:
+        """Write the records of reps ``[start, stop)`` of ``cell`` atomically; return the path."""
+        convert = {f.name: (str if f.type == pa.string() else float) for f in self.schema
+                   if f.name.startswith("param_") and f.type in (pa.string(), pa.float64())}
+        if convert:  # a parameter column shared by selectors whose types differ
+            records = [{k: (convert[k](v) if k in convert and v is not None else v)
+                        for k, v in rec.items()} for rec in records]
+        table = pa.Table.from_pylist(records, schema=self.schema)
+        path = self.out / part_name(cell, key, start, stop)
+        _atomic_write_table(path, table)
+        return path
+
+    def count_failed(self, keys: Iterable[str], reps: int, files: Iterable[Path] | None = None) -> int:
+        """Runs with an error among the files (default: all) of ``keys`` with ``rep < reps``."""
+        keys = set(keys)
+        failed = 0
+        for p in (self.part_files() if files is None else files):
+            m = PART_RE.match(p.name)
+            if m["key"] not in keys:
+                continue
+            t = pq.read_table(p, columns=["rep", "error"])
+            reps_col = t["rep"].to_pylist()
+            err = t["error"].to_pylist()
+            failed += sum(1 for r, e in zip(reps_col, err) if e is not None and r < reps)
+        return failed

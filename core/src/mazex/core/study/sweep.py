@@ -1,0 +1,145 @@
+"""``explore sweep``: every variant x agents x size x obstacle_prob x rep, resumable, on any executor."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from mazex.core.errors import ExploreError
+from mazex.core.maze import grid_shape
+from mazex.core.plugins import Registry, default_registry
+from mazex.core.study.executors import ChunkTask, Outcome, make_executor
+from mazex.core.study.plan import Cell, Plan, SweepSpec, auto_chunk, chunk_ranges, params_json, rep_seed, resolve
+from mazex.core.study.progress import Progress
+from mazex.core.study.store import Store, check_out_dir, param_column
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did.
+
+    :param total: runs the sweep asks for.
+    :param skipped: of those, runs already in the directory.
+    :param ran: runs computed now.
+    :param failed: runs of the sweep (new or old) recorded with an error.
+    """
+
+    out: Path
+    plan: Plan
+    total: int
+    skipped: int
+    ran: int
+    failed: int
+
+    def summary(self) -> str:
+        return (f"sweep: {self.total} runs ({self.skipped} already done, {self.ran} run now, "
+                f"{self.failed} failed) in {self.out}")
+
+
+def records(plan: Plan, cell: Cell, outcomes: list[Outcome]) -> list[dict[str, Any]]:
+    """Dataset rows of one chunk: ``explore run --json`` keys plus ``rep``, ``error`` and one
+    ``param_<name>`` column per selector parameter; ``params`` is canonical JSON."""
+    base = plan.base
+    rows, cols = grid_shape(cell.size)
+    out = []
+    for rep, seed, row, error in outcomes:
+        if row is not None:
+            rec = dict(row)
+            rec["params"] = params_json(row["params"])
+        else:
+            rec = {"selector": cell.variant.selector, "partitioner": base.partitioner,
+                   "comm": base.comm, "size": cell.size, "rows": rows, "cols": cols,
+                   "obstacle_prob": cell.obstacle_prob, "agents": cell.agents,
+                   "view_range": base.view_range, "params": cell.variant.params_json,
+                   "completed": False}
+        rec.update(seed=seed, rep=rep, error=error)
+        for k, v in cell.variant.params:
+            rec[param_column(k)] = v
+        out.append(rec)
+    return out
+
+
+def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int) -> list[tuple[Cell, str, ChunkTask]]:
+    """The missing reps of every cell as chunks, ordered rep block first so that partial results
+    cover every cell early."""
+    out = []
+    reps = plan.spec.reps
+    for index, cell in enumerate(plan.cells):
+        key = cell.key(plan.base)
+        missing = [r for r in range(reps) if r not in done.get(key, ())]
+        config = cell.config(plan.base)
+        for start, stop in chunk_ranges(missing, chunk):
+            rr = tuple(range(start, stop))
+            seeds = tuple(rep_seed(plan.base.seed, cell.size, cell.obstacle_prob, cell.agents, r)
+                          for r in rr)
+            out.append((cell, key, ChunkTask(index, config, rr, seeds)))
+    out.sort(key=lambda item: (item[2].start, item[2].index))
+    return out
+
+
+def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers: int | None = None,
+              scheduler: str | None = None, chunk: int = 0, registry: Registry | None = None,
+              progress: bool | None = None) -> SweepResult:
+    """Run (or resume) a sweep into the dataset directory ``out``.
+
+    :param executor: ``local`` (worker processes; ``workers=1`` runs in this process) or ``dask``.
+    :param workers: local worker processes (``None``/0: one per core).
+    :param scheduler: the Dask scheduler address for ``executor="dask"``.
+    :param chunk: reps per chunk (0: automatic). Does not change any result.
+    :param registry: plugins (default: the installed ones). Plugin classes registered at runtime
+        are only seen by the in-process executor.
+    :param progress: show the progress bar (default: when stderr is a terminal).
+    :raises ExploreError: bad input, before anything runs.
+    """
+    out = Path(out)
+    check_out_dir(out)
+    if chunk < 0:
+        raise ExploreError(f"chunk must be at least 0, got {chunk}")
+    registry = registry or default_registry()
+    plan = resolve(spec, registry)
+    runner = make_executor(executor, workers, scheduler, registry)
+    with Store(out, plan.base, plan.param_types) as store:
+        done = store.done()
+        before = store.part_files()
+        keys = [c.key(plan.base) for c in plan.cells]
+        skipped = sum(len([r for r in done.get(k, ()) if r < spec.reps]) for k in keys)
+        todo = plan.total_runs - skipped
+        ran = new_failed = 0
+        if todo:
+            with runner:
+                size = chunk or auto_chunk(todo, runner.slots)
+                work = tasks_to_do(plan, done, size)
+                by_task = {id(task): (cell, key) for cell, key, task in work}
+                bar = Progress(todo, enabled=progress)
+                try:
+                    for task, outcomes in runner.run([t for _, _, t in work]):
+                        cell, key = by_task[id(task)]  # executors yield the tasks they were given
+                        store.write(cell, key, task.start, task.stop, records(plan, cell, outcomes))
+                        ran += len(outcomes)
+                        new_failed += sum(1 for *_, error in outcomes if error is not None)
+                        bar.update(len(outcomes))
+                finally:
+                    bar.close()
+        failed = new_failed + store.count_failed(keys, spec.reps, before)
+    return SweepResult(out, plan, plan.total_runs, skipped, ran, failed)
+
+
+def load_runs(out: Path | str, plan: Plan | None = None) -> pd.DataFrame:
+    """The runs of a dataset directory (``pandas.read_parquet``); with ``plan``, only its runs."""
+    out = Path(out)
+    if not out.is_dir():
+        raise ExploreError(f"{out} is not a directory" if out.exists() else f"{out} does not exist")
+    if not any(p.name.startswith("part-") and p.suffix == ".parquet" for p in out.iterdir()):
+        raise ExploreError(f"{out} holds no runs (no part-*.parquet files)")
+    df = pd.read_parquet(out)
+    if plan is not None:
+        wanted = {(c.variant.selector, c.variant.params_json, c.agents, c.size, c.obstacle_prob)
+                  for c in plan.cells}
+        keys = zip(df["selector"], df["params"], df["agents"], df["size"], df["obstacle_prob"])
+        mask = [k in wanted for k in keys]
+        df = df[pd.Series(mask, index=df.index) & (df["rep"] < plan.spec.reps)]
+        df = df.reset_index(drop=True)
+    return df
