@@ -162,3 +162,23 @@ def test_plan_matches_reference(limit, order):
     got = plan(known, steps, pos, goal, 1, limit, active, order)
     want = ref.plan_ref(known, steps, pos, goal, 1, limit, active, TRACE_ORDERS[order])
     assert np.array_equal(got, want)
+
+
+def test_repeated_launches_take_the_fast_path_and_match_references():
+    # the first call compiles through ti.kernel; later calls fill the launch context directly
+    from mazex.kernels import ops, unex
+
+    rng = np.random.default_rng(42)
+    for n, h, w in ((3, 7, 9), (1, 5, 5), (4, 12, 6)):
+        passable = np.ones((n, h, w), dtype=np.int8)  # every cell enqueued: the queue fills up
+        passable[0] = rng.random((h, w)) > 0.3
+        src = np.stack([rng.integers(0, h, n), rng.integers(0, w, n)], 1)
+        for _ in range(2):
+            assert np.array_equal(bfs(passable, src), ref.bfs_ref(passable, src))
+        masked = rng.integers(-1, 3, (n, h, w)).astype(np.int8)
+        for it in (0, 1, 6, 7):
+            got = heat_field(masked, np.full(n, 50.0), 4.0, it)
+            assert np.array_equal(got, ref.heat_field_ref(masked, np.full(n, 50.0), 4.0, it))
+        for vr in (1, 4, 20):
+            assert np.array_equal(unex(masked, vr), ref.unex_ref(masked, vr))
+    assert ops._K["bfs"].fast is not None

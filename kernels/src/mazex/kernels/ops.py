@@ -4,390 +4,501 @@ Neighbour order, wherever it matters, is down, up, right, left.
 """
 
 
+import ctypes
+import os
+
 import numpy as np
 
-from mazex.kernels.runtime import ensure_init
+from mazex.kernels.runtime import configured_threads, ensure_init
 
 _K: dict = {}
+
+# Implementation notes (performance). Every kernel takes its grids as flat 1-D ndarrays (C-order
+# views of the caller's arrays) plus the grid sizes as scalars, and computes offsets itself: the
+# Taichi CPU backend reloads an ndarray's data pointer and shape from the argument buffer at every
+# access after a store (it cannot prove they do not alias), so a 3-D or 4-D index costs several
+# loads and multiplies per access, and a nested ``ti.ndrange`` costs an integer division per cell.
+# Kernels are launched through :class:`_Launcher`, which skips the generic Python argument handling
+# of ``Kernel.__call__`` (tens of microseconds per launch) once a kernel is compiled.
+
+
+_from_buffer = ctypes.c_byte.from_buffer
+_addressof = ctypes.addressof
+
+
+class _Launcher:
+    """Launch a compiled Taichi kernel with few Python steps.
+
+    The first call (and any call whose arrays do not match the annotations) goes through the
+    normal ``ti.kernel`` call, which compiles the kernel and validates the arguments; later calls
+    fill a launch context directly: numpy arrays as external arrays, ``int``/``float`` scalars.
+    ``spec`` holds, per argument, ``(numpy dtype, ndim)`` for an ndarray, ``int`` or ``float``.
+    """
+
+    __slots__ = ("kernel", "spec", "fast")
+
+    def __init__(self, kernel, spec):
+        self.kernel = kernel
+        self.spec = tuple(spec)
+        self.fast = None
+
+    def _prepare(self, args):
+        from taichi.lang import impl
+
+        primal = self.kernel._primal
+        key = primal.ensure_compiled(*args)
+        t_kernel = primal.compiled_kernels[key]
+        prog = impl.get_runtime().prog
+        data = prog.compile_kernel(prog.config(), prog.get_device_caps(), t_kernel)
+        self.fast = (t_kernel, data, prog)
+
+    def __call__(self, *args):
+        fast = self.fast
+        if fast is None:
+            self.kernel(*args)
+            self._prepare(args)
+            return
+        t_kernel, data, prog = fast
+        ctx = t_kernel.make_launch_context()
+        i = 0
+        for a, sp in zip(args, self.spec):
+            if sp is int:
+                ctx.set_arg_int((i,), a)
+            elif sp is float:
+                ctx.set_arg_float((i,), a)
+            else:
+                if a.dtype != sp[0] or a.ndim != sp[1] or not a.flags.c_contiguous:
+                    self.kernel(*args)
+                    return
+                try:
+                    ptr = _addressof(_from_buffer(a))  # a.ctypes.data, without its ~2 us
+                except (TypeError, ValueError):  # read-only or empty
+                    ptr = a.ctypes.data
+                ctx.set_arg_external_array_with_shape((i,), ptr, a.nbytes, a.shape, 0)
+            i += 1
+        prog.launch_kernel(data, ctx)
 
 
 def _build():
     if _K:
         return _K
     ti = ensure_init()
-    i8 = ti.types.ndarray(dtype=ti.i8, ndim=3)
-    i32_3 = ti.types.ndarray(dtype=ti.i32, ndim=3)
-    i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
+    # one thread: run the outer loops in the calling thread (no thread-pool hand-off per launch)
+    serial = (configured_threads() or os.cpu_count() or 1) == 1
+    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
+    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+    i64 = ti.types.ndarray(dtype=ti.i64, ndim=1)
+    f64 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+    A8 = (np.dtype(np.int8), 1)
+    A32 = (np.dtype(np.int32), 1)
+    A64 = (np.dtype(np.int64), 1)
+    AF = (np.dtype(np.float64), 1)
 
     @ti.func
-    def _dr(k):
-        r = 0
-        if k == 0:
-            r = 1
-        elif k == 1:
-            r = -1
-        return r
-
-    @ti.func
-    def _dc(k):
-        c = 0
-        if k == 2:
-            c = 1
-        elif k == 3:
-            c = -1
-        return c
-
-    @ti.kernel
-    def bfs_k(passable: i8, src: i32_2, dist: i32_3, queue: i32_2):
-        n_runs = dist.shape[0]
-        h = dist.shape[1]
-        w = dist.shape[2]
-        for n in range(n_runs):
-            for r, c in ti.ndrange(h, w):
-                dist[n, r, c] = -1
-            sr = src[n, 0]
-            sc = src[n, 1]
-            if sr >= 0:
-                dist[n, sr, sc] = 0
-                queue[n, 0] = sr * w + sc
-                head = 0
-                tail = 1
-                while head < tail:
-                    cell = queue[n, head]
-                    head += 1
-                    r = cell // w
-                    c = cell % w
-                    d = dist[n, r, c]
-                    for k in ti.static(range(4)):
-                        rr = r + _dr(k)
-                        cc = c + _dc(k)
-                        if 0 <= rr < h and 0 <= cc < w:
-                            if dist[n, rr, cc] < 0 and passable[n, rr, cc] != 0:
-                                dist[n, rr, cc] = d + 1
-                                queue[n, tail] = rr * w + cc
-                                tail += 1
-
-    @ti.func
-    def _step_back(dist: ti.template(), order: ti.template(), n, r, c, h, w):
-        d = dist[n, r, c]
+    def _step_back(dist: ti.template(), order: ti.template(), base, r, c, h, w):
+        # the first neighbour, in ``order``, one step nearer the source; (-1, -1) when none
+        d = dist[base + r * w + c]
         nr = -1
         nc = -1
         found = 0
-        for k in range(4):
-            rr = r + order[k, 0]
-            cc = c + order[k, 1]
+        for k in ti.static(range(4)):
+            rr = r + order[2 * k]
+            cc = c + order[2 * k + 1]
             if found == 0 and 0 <= rr < h and 0 <= cc < w:
-                if dist[n, rr, cc] == d - 1:
+                if dist[base + rr * w + cc] == d - 1:
                     nr = rr
                     nc = cc
                     found = 1
         return nr, nc
 
-    @ti.kernel
-    def trace_sums_k(
-        dist: i32_3,
-        targets: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        values: i32_3,
-        sums: ti.types.ndarray(dtype=ti.i64, ndim=2),
-        first: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        order: i32_2,
-    ):
-        n_runs = targets.shape[0]
-        n_targets = targets.shape[1]
-        h = dist.shape[1]
-        w = dist.shape[2]
-        for n, j in ti.ndrange(n_runs, n_targets):
-            r = targets[n, j, 0]
-            c = targets[n, j, 1]
-            sums[n, j] = 0
-            first[n, j, 0] = -1
-            first[n, j, 1] = -1
-            if r >= 0:
-                if dist[n, r, c] >= 0:
-                    total = ti.cast(values[n, r, c], ti.i64)
-                    fr = r
-                    fc = c
-                    while dist[n, r, c] > 0:
-                        fr = r
-                        fc = c
-                        r, c = _step_back(dist, order, n, r, c, h, w)
-                        total += ti.cast(values[n, r, c], ti.i64)
-                    sums[n, j] = total
-                    first[n, j, 0] = fr
-                    first[n, j, 1] = fc
+    @ti.func
+    def _visit(dist: ti.template(), passable: ti.template(), queue: ti.template(), inb, i, j, jc,
+               d1, qb, tail):
+        # branch-free: enter cell j (grid index jc) when in bounds, unseen and passable; an
+        # out-of-bounds neighbour reads and rewrites cell i instead. The queue has one spare slot.
+        jj = ti.select(inb, j, i)
+        ok = inb & ti.cast(dist[jj] < 0, ti.i32) & ti.cast(passable[jj] != 0, ti.i32)
+        dist[jj] = ti.select(ok, d1, dist[jj])
+        queue[qb + tail] = jc
+        return tail + ok
 
     @ti.kernel
-    def trace_path_k(dist: i32_3, targets: i32_2, path: i8, first: i32_2, order: i32_2):
-        n_runs = dist.shape[0]
-        h = dist.shape[1]
-        w = dist.shape[2]
+    def bfs_k(passable: i8, src: i32, dist: i32, queue: i32, h: ti.i32, w: ti.i32):
+        n_runs = src.shape[0] // 2
+        hw = h * w
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
-            for r, c in ti.ndrange(h, w):
-                path[n, r, c] = ti.cast(0, ti.i8)
-            r = targets[n, 0]
-            c = targets[n, 1]
-            first[n, 0] = -1
-            first[n, 1] = -1
-            if r >= 0:
-                if dist[n, r, c] >= 0:
-                    path[n, r, c] = ti.cast(1, ti.i8)
-                    fr = r
-                    fc = c
-                    while dist[n, r, c] > 0:
-                        fr = r
-                        fc = c
-                        r, c = _step_back(dist, order, n, r, c, h, w)
-                        path[n, r, c] = ti.cast(1, ti.i8)
-                    first[n, 0] = fr
-                    first[n, 1] = fc
+            base = n * hw
+            qb = n * (hw + 1)
+            for i in range(base, base + hw):
+                dist[i] = -1
+            sr = src[2 * n]
+            sc = src[2 * n + 1]
+            if sr >= 0:
+                dist[base + sr * w + sc] = 0
+                queue[qb] = sr * w + sc
+                head = 0
+                tail = 1
+                while head < tail:
+                    cell = queue[qb + head]
+                    head += 1
+                    r = ti.raw_div(cell, w)
+                    c = cell - r * w
+                    i = base + cell
+                    d1 = dist[i] + 1
+                    tail = _visit(dist, passable, queue, ti.cast(r + 1 < h, ti.i32), i, i + w,
+                                  cell + w, d1, qb, tail)
+                    tail = _visit(dist, passable, queue, ti.cast(r > 0, ti.i32), i, i - w,
+                                  cell - w, d1, qb, tail)
+                    tail = _visit(dist, passable, queue, ti.cast(c + 1 < w, ti.i32), i, i + 1,
+                                  cell + 1, d1, qb, tail)
+                    tail = _visit(dist, passable, queue, ti.cast(c > 0, ti.i32), i, i - 1,
+                                  cell - 1, d1, qb, tail)
 
     @ti.kernel
-    def heat_k(
-        masked: i8,
-        source: ti.types.ndarray(dtype=ti.f64, ndim=1),
-        alpha: ti.f64,
-        iterations: ti.i32,
-        active: ti.types.ndarray(dtype=ti.i8, ndim=1),
-        u: ti.types.ndarray(dtype=ti.f64, ndim=3),
-        tmp: ti.types.ndarray(dtype=ti.f64, ndim=3),
-    ):
-        n_runs = u.shape[0]
-        h = u.shape[1]
-        w = u.shape[2]
+    def trace_sums_k(dist: i32, targets: i32, values: i32, sums: i64, first: i32, order: i32,
+                     n_targets: ti.i32, h: ti.i32, w: ti.i32):
+        n_all = targets.shape[0] // 2
+        hw = h * w
+        ti.loop_config(serialize=serial)
+        for t in range(n_all):
+            n = t // n_targets
+            base = n * hw
+            r = targets[2 * t]
+            c = targets[2 * t + 1]
+            sums[t] = 0
+            first[2 * t] = -1
+            first[2 * t + 1] = -1
+            if r >= 0:
+                if dist[base + r * w + c] >= 0:
+                    total = ti.cast(values[base + r * w + c], ti.i64)
+                    fr = r
+                    fc = c
+                    while dist[base + r * w + c] > 0:
+                        fr = r
+                        fc = c
+                        r, c = _step_back(dist, order, base, r, c, h, w)
+                        total += ti.cast(values[base + r * w + c], ti.i64)
+                    sums[t] = total
+                    first[2 * t] = fr
+                    first[2 * t + 1] = fc
+
+    @ti.kernel
+    def trace_path_k(dist: i32, targets: i32, path: i8, first: i32, order: i32, h: ti.i32,
+                     w: ti.i32):
+        n_runs = targets.shape[0] // 2
+        hw = h * w
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
-            for r, c in ti.ndrange(h, w):
-                u[n, r, c] = 0.0
-                tmp[n, r, c] = 0.0
+            base = n * hw
+            for i in range(base, base + hw):
+                path[i] = ti.cast(0, ti.i8)
+            r = targets[2 * n]
+            c = targets[2 * n + 1]
+            first[2 * n] = -1
+            first[2 * n + 1] = -1
+            if r >= 0:
+                if dist[base + r * w + c] >= 0:
+                    path[base + r * w + c] = ti.cast(1, ti.i8)
+                    fr = r
+                    fc = c
+                    while dist[base + r * w + c] > 0:
+                        fr = r
+                        fc = c
+                        r, c = _step_back(dist, order, base, r, c, h, w)
+                        path[base + r * w + c] = ti.cast(1, ti.i8)
+                    first[2 * n] = fr
+                    first[2 * n + 1] = fc
+
+    @ti.func
+    def _sweep(masked: ti.template(), src: ti.template(), dst: ti.template(), base, r0, r1, c0, c1,
+               h, w, s_val, alpha):
+        # one Jacobi sweep over rows r0..r1, columns c0..c1; neighbours summed in the order
+        # down, up, right, left, exactly as the reference does
+        for r in range(r0, r1 + 1):
+            row = base + r * w
+            for c in range(c0, c1 + 1):
+                i = row + c
+                acc = 0.0
+                cnt = 0
+                if r + 1 < h:
+                    if masked[i + w] <= 0:
+                        acc += src[i + w]
+                        cnt += 1
+                if r > 0:
+                    if masked[i - w] <= 0:
+                        acc += src[i - w]
+                        cnt += 1
+                if c + 1 < w:
+                    if masked[i + 1] <= 0:
+                        acc += src[i + 1]
+                        cnt += 1
+                if c > 0:
+                    if masked[i - 1] <= 0:
+                        acc += src[i - 1]
+                        cnt += 1
+                s = 0.0
+                if masked[i] == -1:
+                    s = s_val
+                dst[i] = (acc + s) / (ti.cast(cnt, ti.f64) + alpha)
+
+    @ti.kernel
+    def heat_k(masked: i8, source: f64, alpha: ti.f64, iterations: ti.i32, active: i8, u: f64,
+               tmp: f64, h: ti.i32, w: ti.i32):
+        n_runs = source.shape[0]
+        hw = h * w
+        ti.loop_config(serialize=serial)
+        for n in range(n_runs):
+            base = n * hw
+            for i in range(base, base + hw):
+                u[i] = 0.0
+                tmp[i] = 0.0
             if active[n] != 0:
                 s_val = source[n]
-                for it in range(iterations):
-                    # ping-pong: even sweeps read u and write tmp, odd sweeps the reverse
-                    for r, c in ti.ndrange(h, w):
-                        acc = 0.0
-                        cnt = 0
-                        for k in ti.static(range(4)):
-                            rr = r + _dr(k)
-                            cc = c + _dc(k)
-                            if 0 <= rr < h and 0 <= cc < w:
-                                if masked[n, rr, cc] <= 0:
-                                    if it % 2 == 0:
-                                        acc += u[n, rr, cc]
-                                    else:
-                                        acc += tmp[n, rr, cc]
-                                    cnt += 1
-                        s = 0.0
-                        if masked[n, r, c] == -1:
-                            s = s_val
-                        val = (acc + s) / (ti.cast(cnt, ti.f64) + alpha)
-                        if it % 2 == 0:
-                            tmp[n, r, c] = val
-                        else:
-                            u[n, r, c] = val
+                # only cells that conduct (masked <= 0) carry heat to their neighbours, so every
+                # cell farther than one step from the bounding box of conducting cells stays 0:
+                # sweeping that box grown by one gives the same field as sweeping the whole grid
+                r0 = h
+                r1 = -1
+                c0 = w
+                c1 = -1
+                for r in range(h):
+                    for c in range(w):
+                        if masked[base + r * w + c] <= 0:
+                            r0 = ti.min(r0, r)
+                            r1 = ti.max(r1, r)
+                            c0 = ti.min(c0, c)
+                            c1 = ti.max(c1, c)
+                r0 = ti.max(r0 - 1, 0)
+                r1 = ti.min(r1 + 1, h - 1)
+                c0 = ti.max(c0 - 1, 0)
+                c1 = ti.min(c1 + 1, w - 1)
+                # ping-pong: u -> tmp, tmp -> u, ...; an odd count ends with a copy back
+                for _ in range(iterations // 2):
+                    _sweep(masked, u, tmp, base, r0, r1, c0, c1, h, w, s_val, alpha)
+                    _sweep(masked, tmp, u, base, r0, r1, c0, c1, h, w, s_val, alpha)
                 if iterations % 2 == 1:
-                    for r, c in ti.ndrange(h, w):
-                        u[n, r, c] = tmp[n, r, c]
+                    _sweep(masked, u, tmp, base, r0, r1, c0, c1, h, w, s_val, alpha)
+                    for r in range(r0, r1 + 1):
+                        for c in range(base + r * w + c0, base + r * w + c1 + 1):
+                            u[c] = tmp[c]
+
+    @ti.func
+    def _fill_unknown(known: ti.template(), ka, kb, hw):
+        # known[ka + i] takes known[kb + i] wherever it is unknown (-1)
+        for i in range(hw):
+            v = known[ka + i]
+            if v == -1:
+                known[ka + i] = known[kb + i]
 
     @ti.kernel
-    def broadcast_k(
-        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
-        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        active: ti.types.ndarray(dtype=ti.i8, ndim=1),
-        rng: ti.i32,
-        pairs: ti.types.ndarray(dtype=ti.i32, ndim=1),
-    ):
-        n_runs = known.shape[0]
-        n_agents = known.shape[1]
-        h = known.shape[2]
-        w = known.shape[3]
+    def broadcast_k(known: i8, pos: i32, active: i8, rng: ti.i32, pairs: i32, n_agents: ti.i32,
+                    h: ti.i32, w: ti.i32):
+        n_runs = active.shape[0]
+        hw = h * w
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
             pairs[n] = 0
             if active[n] != 0:
-                for a, r, c in ti.ndrange(n_agents, h, w):
-                    if known[n, a, r, c] == 2:
-                        known[n, a, r, c] = ti.cast(0, ti.i8)
+                nb = n * n_agents * hw
+                pb = n * n_agents * 2
+                for i in range(nb, nb + n_agents * hw):
+                    if known[i] == 2:
+                        known[i] = ti.cast(0, ti.i8)
                 for a in range(n_agents):
-                    known[n, a, pos[n, a, 0], pos[n, a, 1]] = ti.cast(2, ti.i8)
+                    known[nb + a * hw + pos[pb + 2 * a] * w + pos[pb + 2 * a + 1]] = ti.cast(2, ti.i8)
                 count = 0
                 for a in range(n_agents):
+                    ar = pos[pb + 2 * a]
+                    ac = pos[pb + 2 * a + 1]
+                    ka = nb + a * hw
                     for b in range(n_agents):
                         if a != b:
-                            ar = pos[n, a, 0]
-                            ac = pos[n, a, 1]
-                            br = pos[n, b, 0]
-                            bc = pos[n, b, 1]
+                            br = pos[pb + 2 * b]
+                            bc = pos[pb + 2 * b + 1]
                             if ti.abs(ar - br) + ti.abs(ac - bc) <= rng:
-                                for r, c in ti.ndrange(h, w):
-                                    if known[n, a, r, c] == -1:
-                                        known[n, a, r, c] = known[n, b, r, c]
-                                known[n, a, ar, ac] = ti.cast(2, ti.i8)
-                                known[n, a, br, bc] = ti.cast(2, ti.i8)
+                                _fill_unknown(known, ka, nb + b * hw, hw)
+                                known[ka + ar * w + ac] = ti.cast(2, ti.i8)
+                                known[ka + br * w + bc] = ti.cast(2, ti.i8)
                                 count += 1
                 pairs[n] = count
 
     @ti.kernel
-    def unex_k(known: i8, view_range: ti.i32, out: i32_3):
-        n_runs = known.shape[0]
-        h = known.shape[1]
-        w = known.shape[2]
-        for n, r, c in ti.ndrange(n_runs, h, w):
-            count = 0
-            for d in ti.static(range(8)):
-                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
-                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
-                alive = 1
-                for k in range(1, view_range + 1):
-                    if alive == 1:
-                        rr = r + k * dr
-                        cc = c + k * dc
-                        if 0 <= rr < h and 0 <= cc < w:
-                            v = known[n, rr, cc]
-                            if v == -1:
-                                count += 1
-                            elif v == 1 or v == 2:
-                                alive = 0
-                        else:
-                            alive = 0
-            out[n, r, c] = count
-
-    @ti.kernel
-    def sense_k(
-        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
-        truth: i8,
-        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        agent: ti.i32,
-        view_range: ti.i32,
-        active: ti.types.ndarray(dtype=ti.i8, ndim=1),
-    ):
-        n_runs = known.shape[0]
-        h = known.shape[2]
-        w = known.shape[3]
-        for n in range(n_runs):
-            if active[n] != 0:
-                r0 = pos[n, agent, 0]
-                c0 = pos[n, agent, 1]
-                known[n, agent, r0, c0] = ti.cast(0, ti.i8)
+    def unex_k(known: i8, view_range: ti.i32, out: i32, h: ti.i32, w: ti.i32):
+        n_rows = known.shape[0] // w
+        ti.loop_config(serialize=serial)
+        for t in range(n_rows):
+            # one grid row per task: t = n * h + r
+            r = t % h
+            row = t * w
+            # how far each ray may go before it leaves the grid
+            lim_d = ti.min(view_range, h - 1 - r)
+            lim_u = ti.min(view_range, r)
+            for c in range(w):
+                lim_r = ti.min(view_range, w - 1 - c)
+                lim_l = ti.min(view_range, c)
+                i = row + c
+                count = 0
                 for d in ti.static(range(8)):
                     dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
                     dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+                    lim = 0
+                    if ti.static(dr == 1 and dc == 0):
+                        lim = lim_d
+                    elif ti.static(dr == -1 and dc == 0):
+                        lim = lim_u
+                    elif ti.static(dr == 0 and dc == 1):
+                        lim = lim_r
+                    elif ti.static(dr == 0 and dc == -1):
+                        lim = lim_l
+                    elif ti.static(dr == 1 and dc == 1):
+                        lim = ti.min(lim_d, lim_r)
+                    elif ti.static(dr == 1 and dc == -1):
+                        lim = ti.min(lim_d, lim_l)
+                    elif ti.static(dr == -1 and dc == 1):
+                        lim = ti.min(lim_u, lim_r)
+                    else:
+                        lim = ti.min(lim_u, lim_l)
+                    # branch-free walk: a ray that met a wall or an agent stops counting
+                    j = i
                     alive = 1
+                    for _ in range(lim):
+                        j += dr * w + dc
+                        v = known[j]
+                        count += alive & ti.cast(v == -1, ti.i32)
+                        alive = alive & ti.cast(v != 1, ti.i32) & ti.cast(v != 2, ti.i32)
+                out[i] = count
+
+    @ti.kernel
+    def sense_k(known: i8, truth: i8, pos: i32, agent: ti.i32, view_range: ti.i32, active: i8,
+                n_agents: ti.i32, h: ti.i32, w: ti.i32):
+        n_runs = active.shape[0]
+        hw = h * w
+        ti.loop_config(serialize=serial)
+        for n in range(n_runs):
+            if active[n] != 0:
+                r0 = pos[(n * n_agents + agent) * 2]
+                c0 = pos[(n * n_agents + agent) * 2 + 1]
+                ka = (n * n_agents + agent) * hw
+                tb = n * hw
+                known[ka + r0 * w + c0] = ti.cast(0, ti.i8)
+                for d in ti.static(range(8)):
+                    dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+                    dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
                     for k in range(1, view_range + 1):
-                        if alive == 1:
-                            rr = r0 + k * dr
-                            cc = c0 + k * dc
-                            if 0 <= rr < h and 0 <= cc < w:
-                                v = truth[n, rr, cc]
-                                known[n, agent, rr, cc] = v
-                                if v == 1:
-                                    alive = 0
-                            else:
-                                alive = 0
+                        rr = r0 + k * dr
+                        cc = c0 + k * dc
+                        if not (0 <= rr < h and 0 <= cc < w):
+                            break
+                        v = truth[tb + rr * w + cc]
+                        known[ka + rr * w + cc] = v
+                        if v == 1:
+                            break
 
     @ti.kernel
-    def group_merge_k(
-        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
-        members: ti.types.ndarray(dtype=ti.i8, ndim=2),
-        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        agent: ti.i32,
-    ):
-        n_runs = known.shape[0]
-        n_agents = known.shape[1]
-        h = known.shape[2]
-        w = known.shape[3]
+    def group_merge_k(known: i8, members: i8, pos: i32, agent: ti.i32, n_agents: ti.i32, h: ti.i32,
+                      w: ti.i32):
+        n_runs = members.shape[0] // n_agents
+        hw = h * w
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
-            if members[n, agent] != 0:
+            mb = n * n_agents
+            if members[mb + agent] != 0:
+                nb = mb * hw
+                ka = nb + agent * hw
                 for k in range(n_agents):
-                    if k != agent and members[n, k] != 0:
-                        for r, c in ti.ndrange(h, w):
-                            if known[n, agent, r, c] == -1:
-                                known[n, agent, r, c] = known[n, k, r, c]
-                for r, c in ti.ndrange(h, w):
-                    if known[n, agent, r, c] == 2:
-                        known[n, agent, r, c] = ti.cast(0, ti.i8)
+                    if k != agent and members[mb + k] != 0:
+                        _fill_unknown(known, ka, nb + k * hw, hw)
+                for i in range(ka, ka + hw):
+                    if known[i] == 2:
+                        known[i] = ti.cast(0, ti.i8)
                 for k in range(n_agents):
-                    if members[n, k] != 0:
-                        known[n, agent, pos[n, k, 0], pos[n, k, 1]] = ti.cast(2, ti.i8)
+                    if members[mb + k] != 0:
+                        known[ka + pos[(mb + k) * 2] * w + pos[(mb + k) * 2 + 1]] = ti.cast(2, ti.i8)
                 for k in range(n_agents):
-                    if k != agent and members[n, k] != 0:
-                        for r, c in ti.ndrange(h, w):
-                            known[n, k, r, c] = known[n, agent, r, c]
+                    if k != agent and members[mb + k] != 0:
+                        kb = nb + k * hw
+                        for i in range(hw):
+                            known[kb + i] = known[ka + i]
 
     @ti.kernel
-    def plan_k(
-        known: ti.types.ndarray(dtype=ti.i8, ndim=4),
-        steps_off: ti.types.ndarray(dtype=ti.i32, ndim=4),
-        pos: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        goal: ti.types.ndarray(dtype=ti.i32, ndim=3),
-        agent: ti.i32,
-        limit: ti.i32,
-        active: ti.types.ndarray(dtype=ti.i8, ndim=1),
-        order: i32_2,
-        dist: i32_3,
-        queue: i32_2,
-        nxt: i32_2,
-    ):
-        n_runs = known.shape[0]
-        h = known.shape[2]
-        w = known.shape[3]
+    def plan_k(known: i8, steps_off: i32, pos: i32, goal: i32, agent: ti.i32, limit: ti.i32,
+               active: i8, order: i32, dist: i32, queue: i32, nxt: i32, n_agents: ti.i32,
+               h: ti.i32, w: ti.i32):
+        n_runs = active.shape[0]
+        hw = h * w
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
-            sr = pos[n, agent, 0]
-            sc = pos[n, agent, 1]
-            gr = goal[n, agent, 0]
-            gc = goal[n, agent, 1]
-            nxt[n, 0] = sr
-            nxt[n, 1] = sc
+            p = (n * n_agents + agent) * 2
+            ka = (n * n_agents + agent) * hw
+            base = n * hw
+            qb = n * (hw + 1)
+            sr = pos[p]
+            sc = pos[p + 1]
+            gr = goal[p]
+            gc = goal[p + 1]
+            nxt[2 * n] = sr
+            nxt[2 * n + 1] = sc
             if active[n] != 0 and (gr != sr or gc != sc):
-                for r, c in ti.ndrange(h, w):
-                    dist[n, r, c] = -1
-                dist[n, sr, sc] = 0
-                queue[n, 0] = sr * w + sc
+                for i in range(base, base + hw):
+                    dist[i] = -1
+                g = gr * w + gc
+                dist[base + sr * w + sc] = 0
+                queue[qb] = sr * w + sc
                 head = 0
                 tail = 1
-                found = 0
-                while head < tail and found == 0:
-                    cell = queue[n, head]
+                while head < tail:
+                    cell = queue[qb + head]
                     head += 1
-                    r = cell // w
-                    c = cell % w
-                    d = dist[n, r, c]
+                    r = ti.raw_div(cell, w)
+                    c = cell - r * w
+                    d1 = dist[base + cell] + 1
                     for k in ti.static(range(4)):
-                        rr = r + _dr(k)
-                        cc = c + _dc(k)
-                        if 0 <= rr < h and 0 <= cc < w:
-                            if dist[n, rr, cc] < 0:
-                                v = known[n, agent, rr, cc]
-                                ok = v != 1 and v != 2
-                                if limit >= 0 and steps_off[n, agent, rr, cc] > limit:
-                                    ok = False
-                                if ok:
-                                    dist[n, rr, cc] = d + 1
-                                    queue[n, tail] = rr * w + cc
-                                    tail += 1
-                    if dist[n, gr, gc] >= 0:
-                        found = 1
-                if dist[n, gr, gc] > 0:
+                        inb = 0
+                        if ti.static(k == 0):
+                            inb = ti.cast(r + 1 < h, ti.i32)
+                        elif ti.static(k == 1):
+                            inb = ti.cast(r > 0, ti.i32)
+                        elif ti.static(k == 2):
+                            inb = ti.cast(c + 1 < w, ti.i32)
+                        else:
+                            inb = ti.cast(c > 0, ti.i32)
+                        # branch-free, as in bfs_k: an out-of-bounds neighbour reads cell itself
+                        jc = ti.select(inb, cell + ti.static((1, -1, 0, 0)[k]) * w
+                                       + ti.static((0, 0, 1, -1)[k]), cell)
+                        v = known[ka + jc]
+                        ok = (inb & ti.cast(dist[base + jc] < 0, ti.i32) & ti.cast(v != 1, ti.i32)
+                              & ti.cast(v != 2, ti.i32)
+                              & ti.cast(limit < 0 or steps_off[ka + jc] <= limit, ti.i32))
+                        dist[base + jc] = ti.select(ok, d1, dist[base + jc])
+                        queue[qb + tail] = jc
+                        tail += ok
+                    if dist[base + g] >= 0:
+                        break
+                if dist[base + g] > 0:
                     # stopping once the goal is reached is safe: every cell one level nearer was
                     # reached before it, so the trace-back sees the depths of a full BFS
                     r = gr
                     c = gc
                     fr = r
                     fc = c
-                    while dist[n, r, c] > 0:
+                    while dist[base + r * w + c] > 0:
                         fr = r
                         fc = c
-                        r, c = _step_back(dist, order, n, r, c, h, w)
-                    nxt[n, 0] = fr
-                    nxt[n, 1] = fc
+                        r, c = _step_back(dist, order, base, r, c, h, w)
+                    nxt[2 * n] = fr
+                    nxt[2 * n + 1] = fc
 
     _K.update(
-        bfs=bfs_k,
-        trace_sums=trace_sums_k,
-        trace_path=trace_path_k,
-        heat=heat_k,
-        broadcast=broadcast_k,
-        unex=unex_k,
-        sense=sense_k,
-        group_merge=group_merge_k,
-        plan=plan_k,
+        bfs=_Launcher(bfs_k, (A8, A32, A32, A32, int, int)),
+        trace_sums=_Launcher(trace_sums_k, (A32, A32, A32, A64, A32, A32, int, int, int)),
+        trace_path=_Launcher(trace_path_k, (A32, A32, A8, A32, A32, int, int)),
+        heat=_Launcher(heat_k, (A8, AF, float, int, A8, AF, AF, int, int)),
+        broadcast=_Launcher(broadcast_k, (A8, A32, A8, int, A32, int, int, int)),
+        unex=_Launcher(unex_k, (A8, int, A32, int, int)),
+        sense=_Launcher(sense_k, (A8, A8, A32, int, int, A8, int, int, int)),
+        group_merge=_Launcher(group_merge_k, (A8, A8, A32, int, int, int, int)),
+        plan=_Launcher(plan_k, (A8, A32, A32, A32, int, int, A8, A32, A32, A32, A32, int, int, int)),
     )
     return _K
 
@@ -404,14 +515,23 @@ TRACE_ORDERS = {
 }
 
 
+_ORDER_ARRAYS: dict = {}
+
+
 def _order(order) -> np.ndarray:
+    """The trace order as a flat read-only int32 array ``(dr0, dc0, ..., dr3, dc3)``."""
     if isinstance(order, str):
+        arr = _ORDER_ARRAYS.get(order)
+        if arr is not None:
+            return arr
         try:
-            order = TRACE_ORDERS[order]
+            steps = TRACE_ORDERS[order]
         except KeyError:
             raise ValueError(f"unknown trace order {order!r} (valid: {', '.join(TRACE_ORDERS)})") from None
-    arr = np.ascontiguousarray(order, dtype=np.int32).reshape(4, 2)
-    return arr
+        arr = np.ascontiguousarray(steps, dtype=np.int32).reshape(8)
+        _ORDER_ARRAYS[order] = arr
+        return arr
+    return np.array(np.ascontiguousarray(order, dtype=np.int32).reshape(4, 2).reshape(8))
 
 
 def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
@@ -426,9 +546,10 @@ def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
     passable = _c(passable, np.int8)
     n, h, w = passable.shape
     dist = np.empty((n, h, w), dtype=np.int32)
-    queue = np.empty((n, h * w), dtype=np.int32)
+    queue = np.empty(n * (h * w + 1), dtype=np.int32)
     if n:
-        k["bfs"](passable, _c(sources, np.int32).reshape(n, 2), dist, queue)
+        k["bfs"](passable.reshape(-1), _c(sources, np.int32).reshape(n * 2), dist.reshape(-1),
+                 queue, h, w)
     return dist
 
 
@@ -454,7 +575,10 @@ def trace_sums(dist: np.ndarray, targets: np.ndarray, values: np.ndarray, order=
     sums = np.zeros((n, kk), dtype=np.int64)
     first = np.full((n, kk, 2), -1, dtype=np.int32)
     if n and kk:
-        k["trace_sums"](dist, targets, _c(values, np.int32), sums, first, _order(order))
+        h, w = dist.shape[1:]
+        k["trace_sums"](dist.reshape(-1), targets.reshape(n * kk * 2),
+                        _c(values, np.int32).reshape(n * h * w), sums.reshape(-1), first.reshape(-1),
+                        _order(order), kk, h, w)
     return sums, first
 
 
@@ -472,7 +596,8 @@ def trace_path(dist: np.ndarray, targets: np.ndarray, order="durl"):
     path = np.zeros((n, h, w), dtype=np.int8)
     first = np.full((n, 2), -1, dtype=np.int32)
     if n:
-        k["trace_path"](dist, _c(targets, np.int32).reshape(n, 2), path, first, _order(order))
+        k["trace_path"](dist.reshape(-1), _c(targets, np.int32).reshape(n * 2), path.reshape(-1),
+                        first.reshape(-1), _order(order), h, w)
     return path.astype(bool), first
 
 
@@ -492,12 +617,13 @@ def heat_field(masked: np.ndarray, source: np.ndarray, alpha: float, iterations:
     k = _build()
     masked = _c(masked, np.int8)
     n, h, w = masked.shape
-    u = np.empty((n, h, w), dtype=np.float64)
+    u = np.empty(n * h * w, dtype=np.float64)
     tmp = np.empty_like(u)
     act = np.ones(n, dtype=np.int8) if active is None else _c(active, np.int8)
     if n:
-        k["heat"](masked, _c(source, np.float64), float(alpha), int(iterations), act, u, tmp)
-    return u
+        k["heat"](masked.reshape(-1), _c(source, np.float64).reshape(n), float(alpha), int(iterations),
+                  act.reshape(n), u, tmp, h, w)
+    return u.reshape(n, h, w)
 
 
 def broadcast_exchange(known: np.ndarray, pos: np.ndarray, comm_range: int, active=None) -> np.ndarray:
@@ -520,7 +646,9 @@ def broadcast_exchange(known: np.ndarray, pos: np.ndarray, comm_range: int, acti
     pairs = np.zeros(n, dtype=np.int32)
     act = np.ones(n, dtype=np.int8) if active is None else _c(active, np.int8)
     if n:
-        k["broadcast"](known, _c(pos, np.int32), act, int(comm_range), pairs)
+        a, h, w = known.shape[1:]
+        k["broadcast"](known.reshape(-1), _c(pos, np.int32).reshape(n * a * 2), act.reshape(n),
+                       int(comm_range), pairs, a, h, w)
     return pairs
 
 
@@ -531,7 +659,8 @@ def unex(known: np.ndarray, view_range: int) -> np.ndarray:
     known = _c(known, np.int8)
     out = np.zeros(known.shape, dtype=np.int32)
     if known.size:
-        k["unex"](known, int(view_range), out)
+        h, w = known.shape[1:]
+        k["unex"](known.reshape(-1), int(view_range), out.reshape(-1), h, w)
     return out
 
 
@@ -543,9 +672,11 @@ def sense(known: np.ndarray, truth: np.ndarray, pos: np.ndarray, agent: int, vie
     k = _build()
     if known.dtype != np.int8 or not known.flags.c_contiguous:
         raise TypeError("known must be a C-contiguous int8 array (it is updated in place)")
-    if known.shape[0]:
-        k["sense"](known, _c(truth, np.int8), _c(pos, np.int32), int(agent), int(view_range),
-                   _c(active, np.int8))
+    n, a, h, w = known.shape
+    if n:
+        k["sense"](known.reshape(-1), _c(truth, np.int8).reshape(n * h * w),
+                   _c(pos, np.int32).reshape(n * a * 2), int(agent), int(view_range),
+                   _c(active, np.int8).reshape(n), a, h, w)
 
 
 def group_merge(known: np.ndarray, members: np.ndarray, pos: np.ndarray, agent: int) -> None:
@@ -558,8 +689,10 @@ def group_merge(known: np.ndarray, members: np.ndarray, pos: np.ndarray, agent: 
     k = _build()
     if known.dtype != np.int8 or not known.flags.c_contiguous:
         raise TypeError("known must be a C-contiguous int8 array (it is updated in place)")
-    if known.shape[0]:
-        k["group_merge"](known, _c(members, np.int8), _c(pos, np.int32), int(agent))
+    n, a, h, w = known.shape
+    if n:
+        k["group_merge"](known.reshape(-1), _c(members, np.int8).reshape(n * a),
+                         _c(pos, np.int32).reshape(n * a * 2), int(agent), a, h, w)
 
 
 def plan(known: np.ndarray, steps_off: np.ndarray, pos: np.ndarray, goal: np.ndarray, agent: int,
@@ -572,12 +705,13 @@ def plan(known: np.ndarray, steps_off: np.ndarray, pos: np.ndarray, goal: np.nda
     when the goal is its own cell, unreachable, or the run inactive.
     """
     k = _build()
-    n, _, h, w = known.shape
+    n, a, h, w = known.shape
     nxt = np.empty((n, 2), dtype=np.int32)
     if n:
-        dist = np.empty((n, h, w), dtype=np.int32)
-        queue = np.empty((n, h * w), dtype=np.int32)
-        k["plan"](_c(known, np.int8), _c(steps_off, np.int32), _c(pos, np.int32), _c(goal, np.int32),
-                  int(agent), -1 if limit is None else int(limit), _c(active, np.int8), _order(order),
-                  dist, queue, nxt)
+        dist = np.empty(n * h * w, dtype=np.int32)
+        queue = np.empty(n * (h * w + 1), dtype=np.int32)
+        k["plan"](_c(known, np.int8).reshape(-1), _c(steps_off, np.int32).reshape(n * a * h * w),
+                  _c(pos, np.int32).reshape(n * a * 2), _c(goal, np.int32).reshape(n * a * 2),
+                  int(agent), -1 if limit is None else int(limit), _c(active, np.int8).reshape(n),
+                  _order(order), dist, queue, nxt.reshape(-1), a, h, w)
     return nxt

@@ -47,12 +47,20 @@ def ensure_init(threads: int | None = None):
 
                 if threads is None:
                     threads = _threads_from_env()
-                kwargs = dict(arch=ti.cpu, log_level=ti.WARN, default_ip=ti.i32, default_fp=ti.f64)
+                # fast_math off: f64 arithmetic exactly as written (bit-identical to the numpy
+                # references whatever LLVM decides to reorder)
+                kwargs = dict(arch=ti.cpu, log_level=ti.WARN, default_ip=ti.i32, default_fp=ti.f64,
+                              fast_math=False)
                 if threads is not None:
                     kwargs["cpu_max_num_threads"] = threads
                 ti.init(**kwargs)
             _state.update(ti=ti, pid=os.getpid(), threads=threads)
     return _state["ti"]
+
+
+def configured_threads() -> int | None:
+    """The ``cpu_max_num_threads`` Taichi was started with (``None``: every core, or not started)."""
+    return _state["threads"]
 
 
 def is_initialised() -> bool:
