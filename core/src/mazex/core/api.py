@@ -103,10 +103,13 @@ class Plugin:
 
 @dataclass
 class GoalContext:
-    """What a goal selector sees when one agent slot needs goals across the batch.
+    """What a goal selector sees when one agent slot needs goals in some runs of the batch.
+
+    The engine passes only the runs that choose now: every array's leading axis ``B`` is theirs.
 
     :param agent: index of the agent choosing.
-    :param need: ``(B,)`` bool, runs where this agent needs a new goal now; other rows are ignored.
+    :param need: ``(B,)`` bool, rows that need a new goal now (all True when the engine calls;
+        a selector may be called by hand with some rows off, whose answers are ignored).
     :param known: ``(B, H, W)`` int8, the agent's known map (already merged with its group's).
     :param region: ``(B, H, W)`` bool, the agent's region.
     :param pos: ``(B, A, 2)`` int32, every agent's cell.
@@ -118,6 +121,9 @@ class GoalContext:
         excluded by the distinct-goals rule.
     :param view_range: the sensor range ``R``.
     :param kernels: the batched helpers of :class:`Kernels`.
+    :param runs: ``(B,)`` int, the index of each row's run in the engine's batch (the engine only
+        passes the runs that choose now, so ``B`` here is their count; a stateful selector can key
+        its state by these indices).
     """
 
     agent: int
@@ -130,6 +136,7 @@ class GoalContext:
     candidates: np.ndarray
     view_range: int
     kernels: "Kernels"
+    runs: np.ndarray | None = None
 
 
 @dataclass

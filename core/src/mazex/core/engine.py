@@ -323,26 +323,34 @@ class Engine:
             served[:, i] |= active
 
     def _select(self, k: int, need: np.ndarray, mult: np.ndarray, taken, use) -> None:
+        """Ask the selector for agent ``k``'s goals in the runs where ``need`` is set.
+
+        The selector sees only those runs (the context's leading axis is theirs, ``ctx.runs``
+        their indices in the batch), so its numpy work and kernels scale with the runs that
+        actually choose, not with the batch."""
         s = self.s
         t = time.perf_counter()
-        dist = self._dist_from(k, need)
+        runs = np.nonzero(need)[0]
+        n = len(runs)
+        known = s.known[runs, k]
+        region = s.region[runs, k]
+        dist = self.kernels.bfs(self.kernels.planning_passable(known), s.pos[runs, k])
         t = self._tick("distance fields", t)
         # candidates stay inside the target area: on generated mazes that is the whole interior;
         # on real maps it keeps agents from holding goals that no one can ever see
-        cand = (s.known[:, k] == UNKNOWN) & s.region[:, k] & self.target & (dist >= 0) & need[:, None, None]
+        cand = (known == UNKNOWN) & region & self.target[runs] & (dist >= 0)
         if taken is not None:
-            cand &= ~(taken & use[:, None, None])
-        ctx = GoalContext(agent=k, need=need, known=s.known[:, k], region=s.region[:, k], pos=s.pos,
-                          group=mult, dist=dist, candidates=cand, view_range=self.R,
-                          kernels=self.kernels)
+            cand &= ~(taken[runs] & use[runs, None, None])
+        ctx = GoalContext(agent=k, need=np.ones(n, dtype=bool), known=known, region=region,
+                          pos=s.pos[runs], group=mult[runs], dist=dist, candidates=cand,
+                          view_range=self.R, kernels=self.kernels, runs=runs)
         goals = np.asarray(self._call(self.selector.select, ctx), dtype=np.int32)
-        if goals.shape != (self.B, 2):
+        if goals.shape != (n, 2):
             raise PluginError(f"selector '{self.selector.name}' returned goals of shape {goals.shape}, "
-                              f"expected {(self.B, 2)}")
-        g = goals[need]
-        if ((g < 0).any(axis=1) | (g[:, 0] >= self.H) | (g[:, 1] >= self.W)).any():
+                              f"expected {(n, 2)}")
+        if ((goals < 0).any(axis=1) | (goals[:, 0] >= self.H) | (goals[:, 1] >= self.W)).any():
             raise PluginError(f"selector '{self.selector.name}' returned a goal outside the grid")
-        s.goal[need, k] = g
+        s.goal[runs, k] = goals
         self._tick("selection", t)
 
     def end_of_round(self, moved: np.ndarray) -> None:
