@@ -42,6 +42,8 @@ def ensure_init(threads: int | None = None):
         return _state["ti"]
     with _lock:
         if _state["ti"] is None:
+            # Taichi's import logs at info level before ti.init can lower it
+            os.environ.setdefault("TI_LOG_LEVEL", "warn")
             with contextlib.redirect_stdout(sys.stderr):
                 import taichi as ti
 
@@ -49,7 +51,7 @@ def ensure_init(threads: int | None = None):
                     threads = _threads_from_env()
                 # fast_math off: f64 arithmetic exactly as written (bit-identical to the numpy
                 # references whatever LLVM decides to reorder)
-                kwargs = dict(arch=ti.cpu, log_level=ti.WARN, default_ip=ti.i32, default_fp=ti.f64,
+                kwargs = dict(arch=ti.cpu, default_ip=ti.i32, default_fp=ti.f64,
                               fast_math=False)
                 if threads is not None:
                     kwargs["cpu_max_num_threads"] = threads
