@@ -313,3 +313,26 @@ def test_invariants_over_random_runs(name):
 @pytest.mark.parametrize("name", SELECTORS)
 def test_determinism_and_batch_independence(name):
     check_batch_independence(name, agents=3)
+
+
+def test_cu_mnm_keeps_its_goal_only_while_the_central_map_lacks_it(registry):
+    # agent 0's goal is unknown in its own map but agent 1 (out of range) has pushed it to the
+    # central map: cu-mnm re-selects (the reference), nf keeps it (SPEC), keep_goal=own keeps it
+    def goals(name, **params):
+        sel = registry.create("selector", name, params)
+        eng = Engine(DISTINCT[None], np.array([[[2, 2], [4, 5]]]), sel,
+                     registry.create("partitioner", "none"),
+                     registry.create("comm", "broadcast", {"range": 1}))
+        s = eng.s
+        s.known[0, 0] = DISTINCT_KNOWN
+        s.known[0, 1] = DISTINCT_KNOWN
+        s.goal[0, 0] = (4, 1)          # held from before (now (1,3) is nearer), unknown to agent 0
+        s.central[0] = DISTINCT_KNOWN
+        s.central[0, 4, 1] = 0          # ... but known centrally
+        s.goal[0, 1] = (4, 5)
+        eng._goal_update(s.active)
+        return tuple(int(v) for v in s.goal[0, 0])
+
+    assert goals("nf") == (4, 1)
+    assert goals("cu-mnm", keep_goal="own") == (4, 1)
+    assert goals("cu-mnm") == (1, 3)  # re-selected: the nearest unknown cell of its own map

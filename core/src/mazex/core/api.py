@@ -243,6 +243,9 @@ class GoalSelector(Plugin):
     #: or "ulrd" (the smallest (row, col) predecessor, the reference's Dijkstra path); see
     #: :data:`mazex.kernels.ops.TRACE_ORDERS`.
     path_order: str = "durl"
+    #: whose map decides that a goal is "no longer unknown" (SPEC 5): "own" (the agent's, after
+    #: its group's merge) or "central" (anyone pushed it: the reference's cu-mnm).
+    keep_goal_map: str = "own"
     reselect_every_round: ClassVar[bool] = False
     distinct_goals: ClassVar[bool] = False
     region_union: ClassVar[bool] = False

@@ -308,7 +308,10 @@ class Engine:
             for slot in [i] + list(range(A)):
                 in_group = memb[:, slot]
                 g = s.goal[:, slot]
-                goal_known = s.known[self._rows, slot, g[:, 0], g[:, 1]] != UNKNOWN
+                if self.selector.keep_goal_map == "central":
+                    goal_known = s.central[self._rows, g[:, 0], g[:, 1]] != UNKNOWN
+                else:
+                    goal_known = s.known[self._rows, slot, g[:, 0], g[:, 1]] != UNKNOWN
                 if self.selector.reselect_every_round or start_quirk:
                     need = in_group & ~served[:, slot]
                 else:

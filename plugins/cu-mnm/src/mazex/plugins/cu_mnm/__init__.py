@@ -3,18 +3,31 @@ Manhattan distances to the *other* agents of the group; ties by ``tie_order``.
 
 "The group" is the group list of the agent whose pass this is (``[i] + agents in range of i``,
 so ``i`` twice); the choosing agent's own entries are skipped. For ``i`` itself that counts every
-other agent once; for another member ``k`` it counts ``i`` twice, as the reference did."""
+other agent once; for another member ``k`` it counts ``i`` twice, as the reference did.
+
+The reference's cu-mnm kept a goal only while it was unknown in the *central* map (anyone's
+discovery makes the agent choose again), where the other methods look at the agent's own map;
+``keep_goal=central`` (the default) does the same, ``keep_goal=own`` follows the SPEC."""
 
 import numpy as np
 
-from mazex.core import GoalSelector, hookimpl
+from mazex.core import GoalSelector, Param, hookimpl
 from mazex.core.api import TIE_ORDER_PARAM, best_by_order, manhattan_sum, nearest_candidates, with_fallback
 
 
 class CuMnm(GoalSelector):
     name = "cu-mnm"
     summary = "nearest frontiers; the one farthest (Manhattan) from the other group agents"
-    params_spec = (TIE_ORDER_PARAM,)
+    params_spec = (
+        TIE_ORDER_PARAM,
+        Param("keep_goal", "central", str,
+              "a goal is kept while unknown in the central map (reference) or in the agent's own map (SPEC)",
+              check=lambda v: v in ("central", "own"), check_doc="central or own"),
+    )
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.keep_goal_map = self.params["keep_goal"]
 
     def select(self, ctx):
         near = nearest_candidates(ctx)
