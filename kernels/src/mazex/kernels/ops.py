@@ -244,7 +244,12 @@ def _build():
 
     @ti.kernel
     def heat_k(masked: i8, source: f64, alpha: ti.f64, iterations: ti.i32, active: i8, u: f64,
-               tmp: f64, h: ti.i32, w: ti.i32):
+               tmp: f64, h: ti.i32, w: ti.i32, cells: i32, nbr: i32):
+        # Only conducting cells (masked <= 0) are ever read by a neighbour, so sweeps 1..T-1
+        # run over a list of them, each with its conducting neighbours listed in the order down,
+        # up, right, left (the reference's summation order; closed neighbours add nothing). The
+        # last sweep runs over every cell of the conducting cells' bounding box grown by one (the
+        # only cells that can be non-zero), so the whole field equals a full-grid sweep exactly.
         n_runs = source.shape[0]
         hw = h * w
         ti.loop_config(serialize=serial)
@@ -253,35 +258,78 @@ def _build():
             for i in range(base, base + hw):
                 u[i] = 0.0
                 tmp[i] = 0.0
-            if active[n] != 0:
+            if active[n] != 0 and iterations > 0:
                 s_val = source[n]
-                # only cells that conduct (masked <= 0) carry heat to their neighbours, so every
-                # cell farther than one step from the bounding box of conducting cells stays 0:
-                # sweeping that box grown by one gives the same field as sweeping the whole grid
                 r0 = h
                 r1 = -1
                 c0 = w
                 c1 = -1
+                count = 0
                 for r in range(h):
                     for c in range(w):
-                        if masked[base + r * w + c] <= 0:
+                        i = base + r * w + c
+                        if masked[i] <= 0:
                             r0 = ti.min(r0, r)
                             r1 = ti.max(r1, r)
                             c0 = ti.min(c0, c)
                             c1 = ti.max(c1, c)
+                            slot = base + count
+                            cells[slot] = i
+                            k = 0
+                            if r + 1 < h:
+                                if masked[i + w] <= 0:
+                                    nbr[4 * slot + k] = i + w
+                                    k += 1
+                            if r > 0:
+                                if masked[i - w] <= 0:
+                                    nbr[4 * slot + k] = i - w
+                                    k += 1
+                            if c + 1 < w:
+                                if masked[i + 1] <= 0:
+                                    nbr[4 * slot + k] = i + 1
+                                    k += 1
+                            if c > 0:
+                                if masked[i - 1] <= 0:
+                                    nbr[4 * slot + k] = i - 1
+                                    k += 1
+                            for j in range(k, 4):
+                                nbr[4 * slot + j] = -1
+                            count += 1
                 r0 = ti.max(r0 - 1, 0)
                 r1 = ti.min(r1 + 1, h - 1)
                 c0 = ti.max(c0 - 1, 0)
                 c1 = ti.min(c1 + 1, w - 1)
-                # ping-pong: u -> tmp, tmp -> u, ...; an odd count ends with a copy back
-                for _ in range(iterations // 2):
-                    _sweep(masked, u, tmp, base, r0, r1, c0, c1, h, w, s_val, alpha)
-                    _sweep(masked, tmp, u, base, r0, r1, c0, c1, h, w, s_val, alpha)
-                if iterations % 2 == 1:
+                # ping-pong: sweep t reads u (t even) or tmp (t odd)
+                for t in range(iterations - 1):
+                    if t % 2 == 0:
+                        _sweep_list(masked, u, tmp, cells, nbr, base, count, s_val, alpha)
+                    else:
+                        _sweep_list(masked, tmp, u, cells, nbr, base, count, s_val, alpha)
+                if (iterations - 1) % 2 == 0:
                     _sweep(masked, u, tmp, base, r0, r1, c0, c1, h, w, s_val, alpha)
                     for r in range(r0, r1 + 1):
                         for c in range(base + r * w + c0, base + r * w + c1 + 1):
                             u[c] = tmp[c]
+                else:
+                    _sweep(masked, tmp, u, base, r0, r1, c0, c1, h, w, s_val, alpha)
+
+    @ti.func
+    def _sweep_list(masked: ti.template(), src: ti.template(), dst: ti.template(), cells: ti.template(),
+                    nbr: ti.template(), base, count, s_val, alpha):
+        for j in range(count):
+            slot = base + j
+            i = cells[slot]
+            acc = 0.0
+            cnt = 0
+            for k in ti.static(range(4)):
+                l = nbr[4 * slot + k]
+                if l >= 0:
+                    acc += src[l]
+                    cnt += 1
+            s = 0.0
+            if masked[i] == -1:
+                s = s_val
+            dst[i] = (acc + s) / (ti.cast(cnt, ti.f64) + alpha)
 
     @ti.func
     def _fill_unknown(known: ti.template(), ka, kb, hw):
@@ -493,7 +541,7 @@ def _build():
         bfs=_Launcher(bfs_k, (A8, A32, A32, A32, int, int)),
         trace_sums=_Launcher(trace_sums_k, (A32, A32, A32, A64, A32, A32, int, int, int)),
         trace_path=_Launcher(trace_path_k, (A32, A32, A8, A32, A32, int, int)),
-        heat=_Launcher(heat_k, (A8, AF, float, int, A8, AF, AF, int, int)),
+        heat=_Launcher(heat_k, (A8, AF, float, int, A8, AF, AF, int, int, A32, A32)),
         broadcast=_Launcher(broadcast_k, (A8, A32, A8, int, A32, int, int, int)),
         unex=_Launcher(unex_k, (A8, int, A32, int, int)),
         sense=_Launcher(sense_k, (A8, A8, A32, int, int, A8, int, int, int)),
@@ -619,10 +667,12 @@ def heat_field(masked: np.ndarray, source: np.ndarray, alpha: float, iterations:
     n, h, w = masked.shape
     u = np.empty(n * h * w, dtype=np.float64)
     tmp = np.empty_like(u)
+    cells = np.empty(n * h * w, dtype=np.int32)
+    nbr = np.empty(4 * n * h * w, dtype=np.int32)
     act = np.ones(n, dtype=np.int8) if active is None else _c(active, np.int8)
     if n:
         k["heat"](masked.reshape(-1), _c(source, np.float64).reshape(n), float(alpha), int(iterations),
-                  act.reshape(n), u, tmp, h, w)
+                  act.reshape(n), u, tmp, h, w, cells, nbr)
     return u.reshape(n, h, w)
 
 
