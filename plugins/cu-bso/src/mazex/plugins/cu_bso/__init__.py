@@ -20,24 +20,20 @@ class CuBso(GoalSelector):
 
     def select(self, ctx):
         b, a = ctx.group.shape
+        h, w = ctx.known.shape[1:]
         passable = ctx.known != WALL  # agents do not block
         frontier = ctx.known == -1
         rows = ctx.need
-        def cost_from(k, run_mask):
-            src = np.where(run_mask[:, None], ctx.pos[:, k], -1)
-            d = ctx.kernels.bfs(passable, src)
-            return np.where(d >= 0, d, _INF).astype(np.int64)
-
-        own = cost_from(ctx.agent, rows)
-        closer = np.zeros(own.shape, dtype=np.int64)
-        for k in range(a):
-            if k == ctx.agent:
-                continue
-            in_group = rows & (ctx.group[:, k] > 0)
-            if not in_group.any():
-                continue
-            ck = cost_from(k, in_group)
-            closer += (ck < own) & in_group[:, None, None]
+        # one BFS per (run, group member), all in one kernel launch over B x A grids
+        member = rows[:, None] & (ctx.group > 0)
+        member[:, ctx.agent] = rows
+        src = np.where(member[:, :, None], ctx.pos, -1).reshape(b * a, 2)
+        dist = ctx.kernels.bfs(np.repeat(passable, a, axis=0), src).reshape(b, a, h, w)
+        cost = np.where(dist >= 0, dist, _INF)
+        own = cost[:, ctx.agent]
+        others = member.copy()
+        others[:, ctx.agent] = False
+        closer = ((cost < own[:, None]) & others[:, :, None, None]).sum(axis=1)
         cand = frontier & ctx.region & (own < _INF) & rows[:, None, None]
         p = np.where(cand, closer, _INF)
         pmin = p.reshape(b, -1).min(axis=1)
