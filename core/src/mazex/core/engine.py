@@ -232,10 +232,9 @@ class Engine:
             nxt = np.where(act[:, None], nxt, here)
             t = self._tick("selection", t)
         wants_move = act & np.any(nxt != here, axis=1)
-        occupied = np.zeros(self.B, dtype=bool)
-        for j in range(self.A):
-            if j != i:
-                occupied |= np.all(s.pos[:, j] == nxt, axis=1)
+        same = (s.pos == nxt[:, None, :]).all(axis=2)  # (B, A): agent j stands on the next cell
+        same[:, i] = False
+        occupied = same.any(axis=1)
         ok = wants_move & ~occupied & (s.truth[self._rows, nxt[:, 0], nxt[:, 1]] != WALL)
         rows = np.nonzero(ok)[0]
         s.steps_off[rows, i, here[rows, 0], here[rows, 1]] += 1
@@ -305,25 +304,34 @@ class Engine:
                         holds &= served[:, k]
                     rows = np.nonzero(holds)[0]
                     taken[rows, s.goal[rows, k, 0], s.goal[rows, k, 1]] = True
+            always = self.selector.reselect_every_round or start_quirk
+            eligible = memb & ~served  # served only changes after the pass
+            if not always:
+                goal_known = self._goals_known()
             for slot in [i] + list(range(A)):
-                in_group = memb[:, slot]
-                g = s.goal[:, slot]
-                if self.selector.keep_goal_map == "central":
-                    goal_known = s.central[self._rows, g[:, 0], g[:, 1]] != UNKNOWN
-                else:
-                    goal_known = s.known[self._rows, slot, g[:, 0], g[:, 1]] != UNKNOWN
-                if self.selector.reselect_every_round or start_quirk:
-                    need = in_group & ~served[:, slot]
-                else:
-                    need = in_group & ~served[:, slot] & goal_known
+                need = eligible[:, slot] if always else eligible[:, slot] & goal_known[:, slot]
                 if not need.any():
                     continue
                 self._select(slot, need, mult, taken if distinct else None,
                              use if distinct else None)
+                if not always:  # the new goals: maps do not change within the pass
+                    goal_known[:, slot] = self._goals_known(slot)
                 if distinct:
                     rows = np.nonzero(need & use)[0]
                     taken[rows, s.goal[rows, slot, 0], s.goal[rows, slot, 1]] = True
             served[:, i] |= active
+
+    def _goals_known(self, slot: int | None = None) -> np.ndarray:
+        """Whether each agent's goal is no longer unknown: ``(B, A)``, or ``(B,)`` for one slot;
+        in the agent's own map, or in the central map for selectors with
+        ``keep_goal_map == "central"``."""
+        s = self.s
+        agents = np.arange(self.A) if slot is None else slot
+        g = s.goal[:, agents]
+        rows = self._rows[:, None] if slot is None else self._rows
+        if self.selector.keep_goal_map == "central":
+            return s.central[rows, g[..., 0], g[..., 1]] != UNKNOWN
+        return s.known[rows, agents, g[..., 0], g[..., 1]] != UNKNOWN
 
     def _select(self, k: int, need: np.ndarray, mult: np.ndarray, taken, use) -> None:
         """Ask the selector for agent ``k``'s goals in the runs where ``need`` is set.
