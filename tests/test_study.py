@@ -418,3 +418,90 @@ def test_out_that_is_a_file_is_one_line_exit_2(tmp_path):
                  ["report", str(tmp_path), "--out", str(file)]):
         r = runner.invoke(app, args)
         assert r.exit_code == 2 and r.stderr.count("\n") == 1 and "is a file" in r.stderr, r.output
+
+
+# --------------------------------------------------------------------------- sweeps on a map
+WAREHOUSE = Path(__file__).resolve().parents[1] / "examples" / "maps" / "warehouse.map"
+ON_MAP = ["--selector", "nf,cu-lvp", "--agents", "2", "--reps", "2", "--workers", "1",
+          "--map", str(WAREHOUSE)]
+
+
+@pytest.fixture(scope="module")
+def map_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "map"
+    r = runner.invoke(app, ["sweep", *ON_MAP, "--out", str(out)], env={"MAZEX_THREADS": "1"})
+    assert r.exit_code == 0, r.output
+    assert "4 runs" in r.stdout
+    return out
+
+
+def test_map_sweep_runs_on_the_map_with_shared_seeds(map_sweep, local_sweep):
+    df = pd.read_parquet(map_sweep)
+    assert len(df) == 4 and set(df["selector"]) == {"nf", "cu-lvp"}
+    assert (df["map"] == "warehouse.map").all()
+    assert (df["rows"] == 24).all() and (df["cols"] == 32).all() and (df["size"] == 32).all()
+    assert df["obstacle_prob"].nunique() == 1 and df["completed"].all() and df["error"].isna().all()
+    seeds = df.pivot(index="rep", columns="selector", values="seed")
+    assert (seeds["nf"] == seeds["cu-lvp"]).all() and seeds["nf"].nunique() == 2
+    assert pd.read_parquet(local_sweep)["map"].isna().all()  # sweeps without a map: null
+    manifest = json.loads((map_sweep / "_sweep.json").read_text())
+    assert manifest["base"]["map"] == "warehouse.map" and manifest["map_path"] == str(WAREHOUSE)
+    # a run replays from its seed, as with `explore run --map`
+    r = df[(df["selector"] == "nf") & (df["rep"] == 0)].iloc[0]
+    one = runner.invoke(app, ["run", "--selector", "nf", "--agents", "2", "--map", str(WAREHOUSE),
+                              "--seed", str(int(r["seed"])), "--json"])
+    assert json.loads(one.stdout)["rounds"] == r["rounds"]
+
+
+def test_map_sweep_keeps_its_map_and_checks_obstacle_prob(map_sweep, tmp_path):
+    other = tmp_path / "other.txt"
+    other.write_text("#####\n#...#\n#...#\n#####\n")
+    for args, needle in ((["--map", str(other)], "map 'warehouse.map' (now 'other.txt')"),
+                         (["--size", "9"], "map 'warehouse.map' (now None)")):
+        r = runner.invoke(app, ["sweep", "--selector", "nf", "--agents", "2", "--reps", "1",
+                                "--workers", "1", *args, "--out", str(map_sweep)])
+        assert r.exit_code == 2 and r.stderr.count("\n") == 1 and needle in r.stderr, r.output
+    r = runner.invoke(app, ["sweep", *ON_MAP, "--obstacle-prob", "0.1,0.2", "--out", str(tmp_path / "p")])
+    assert r.exit_code == 2 and "--obstacle-prob is not used with --map" in r.stderr, r.output
+
+
+def test_malformed_map_is_one_line_exit_2(tmp_path):
+    bad = tmp_path / "bad.map"
+    bad.write_text("type octile\nheight 3\nwidth 3\nmap\n@@@\n@.\n")
+    for command in (["sweep"], ["tune", "--param", "lambda=0,1"]):
+        r = runner.invoke(app, [*command, "--agents", "1", "--reps", "1", "--map", str(bad),
+                                "--out", str(tmp_path / "out")])
+        assert r.exit_code == 2, r.output
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"error: map {bad}: "), r.stderr
+        assert not (tmp_path / "out").exists()
+
+
+def test_report_of_a_map_sweep(map_sweep, tmp_path):
+    result = make_report(map_sweep, tmp_path / "rep", animate=False)
+    page = (tmp_path / "rep" / "index.html").read_text()
+    assert result.runs == 4 and (tmp_path / "rep" / "metrics.png").exists()
+    assert "on map warehouse.map" in page and (tmp_path / "rep" / "paired.csv").exists()
+
+
+def test_report_animates_on_the_map(tmp_path):
+    small = tmp_path / "room.txt"
+    small.write_text("#######\n#.....#\n#.#.#.#\n#.....#\n#######\n")
+    r = runner.invoke(app, ["sweep", "--selector", "nf,cu-lvp", "--agents", "1", "--reps", "1",
+                            "--workers", "1", "--map", str(small), "--out", str(tmp_path / "s")])
+    assert r.exit_code == 0, r.output
+    result = make_report(tmp_path / "s", tmp_path / "rep")
+    assert "map room.txt (5x7)" in result.animation_note, result.animation_note
+    assert {"anim-nf.gif", "anim-cu-lvp.gif"} <= {p.name for p in (tmp_path / "rep").iterdir()}
+
+
+def test_tune_on_a_map(tmp_path):
+    out = tmp_path / "tune"
+    r = runner.invoke(app, ["tune", "--selector", "cu-lvp", "--param", "lambda=0,0.5", "--agents", "2",
+                            "--reps", "2", "--workers", "1", "--map", str(WAREHOUSE), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    df = pd.read_parquet(out)
+    assert len(df) == 4 and (df["map"] == "warehouse.map").all() and (df["size"] == 32).all()
+    assert set(df["param_lambda"]) == {0.0, 0.5}
+    table = pd.read_csv(out / "_tune" / "copeland.csv")
+    assert len(table) == 2

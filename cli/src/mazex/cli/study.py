@@ -49,16 +49,27 @@ def _installed_paper_selectors() -> str:
     return ",".join(s for s in PAPER_SELECTORS.split(",") if s in selectors) or "nf"
 
 
-def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param):
+def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
+          map_path=None):
+    """The :class:`SweepSpec`; with ``map_path`` the map is loaded (and checked) now, before any
+    work, and ``--size`` is not used."""
     from mazex.core.study.plan import SweepSpec
 
     if reps < 1:
         raise ExploreError(f"reps must be at least 1, got {reps}")
+    if map_path is not None:
+        from mazex.core.maps import load_map
+
+        load_map(map_path)  # "map FILE: problem" before anything else
+        sizes = (30,)  # not used on a map
+    else:
+        sizes = split_list("--size", size, int)
     return SweepSpec(
         selectors=split_list("--selector", selector if selector is not None else _installed_paper_selectors()),
-        agents=split_list("--agents", agents, int), sizes=split_list("--size", size, int),
+        agents=split_list("--agents", agents, int), sizes=sizes,
         obstacle_probs=split_list("--obstacle-prob", obstacle_prob, float), reps=reps, seed=seed,
-        partitioner=partitioner, comm=comm, view_range=view_range, params=split_params(param))
+        partitioner=partitioner, comm=comm, view_range=view_range, params=split_params(param),
+        map=map_path)
 
 
 def _check_out(out: Path) -> None:
@@ -79,6 +90,9 @@ ExecutorOpt = Annotated[str, typer.Option(help="local (worker processes) or dask
 SchedulerOpt = Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")]
 WorkersOpt = Annotated[int, typer.Option(help="local worker processes (0: one per core; 1: in this process)")]
 ChunkOpt = Annotated[int, typer.Option(help="reps per chunk (0: automatic); results do not depend on it")]
+MapOpt = Annotated[Optional[str], typer.Option(
+    "--map", help="run every cell on this map file (.map, .yaml, .txt, .png) with random starts "
+                  "per seed; --size is not used, --obstacle-prob takes at most one value")]
 
 
 def _report_failures(result) -> None:
@@ -105,12 +119,14 @@ def sweep(
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
+    map_path: MapOpt = None,
 ) -> None:
     """Run every selector x agents x size x obstacle_prob x rep into a Parquet dataset (resumable)."""
     from mazex.core.study.sweep import run_sweep
 
     _check_out(out)
-    spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param)
+    spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
+                 map_path)
     _report_failures(run_sweep(spec, out, executor=executor, workers=workers, scheduler=scheduler,
                                chunk=chunk))
 
@@ -148,6 +164,7 @@ def tune(
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
+    map_path: MapOpt = None,
 ) -> None:
     """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/)."""
     from mazex.core.study.tune import run_tune
@@ -155,7 +172,8 @@ def tune(
     _check_out(out)
     if not param:
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
-    spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param)
+    spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
+                 map_path)
     result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk)
     best = result.table.iloc[0]
     typer.echo(f"copeland: best {best['selector']} (score {best['score']}) -> "

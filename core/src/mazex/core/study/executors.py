@@ -29,12 +29,19 @@ class SweepError(PluginError):
 
 @dataclass(frozen=True)
 class ChunkTask:
-    """One chunk: the cell's configuration and its reps with their seeds."""
+    """One chunk: the cell's configuration and its reps with their seeds.
+
+    :param map_path: for a map sweep, the map file as an absolute path; the worker loads it (once
+        per chunk) and checks its grid against ``map_digest`` (the file must not change under a
+        sweep). ``config.size`` is already the map's ``max(rows, cols)``.
+    """
 
     index: int  # position of the cell in the plan
     config: ExperimentConfig
     reps: tuple[int, ...]
     seeds: tuple[int, ...]
+    map_path: str | None = None
+    map_digest: str | None = None
 
     @property
     def start(self) -> int:
@@ -53,18 +60,41 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(str(exc).split()) or type(exc).__name__
 
 
+def _chunk_map(task: ChunkTask):
+    """``(maze_factory, map name)`` of a map chunk (the map loaded here, in the worker), or
+    ``(None, None)``."""
+    if task.map_path is None:
+        return None, None
+    from mazex.core.maps import load_map, map_factory
+    from mazex.core.study.plan import grid_digest
+
+    spec = load_map(task.map_path)
+    if task.map_digest is not None and grid_digest(spec.grid) != task.map_digest:
+        raise ExploreError(f"map {task.map_path}: the file changed during the sweep")
+    return map_factory(spec, task.config.agents), spec.name
+
+
 def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome]:
     """Run a chunk as one batch. If the batch raises :class:`PluginError`, run its seeds one by
     one so that only the failing runs are recorded as failed (with the error text)."""
+    factory, map_name = _chunk_map(task)
+
+    def batch(seeds: list[int]) -> list[dict]:
+        rows = run_batch(task.config, seeds, registry=registry, maze_factory=factory)
+        if map_name is not None:
+            for row in rows:
+                row["map"] = map_name
+        return rows
+
     try:
-        rows = run_batch(task.config, list(task.seeds), registry=registry)
+        rows = batch(list(task.seeds))
         return [(r, s, row, None) for r, s, row in zip(task.reps, task.seeds, rows)]
     except PluginError:
         pass  # isolate the failing runs below
     out: list[Outcome] = []
     for r, s in zip(task.reps, task.seeds):
         try:
-            out.append((r, s, run_batch(task.config, [s], registry=registry)[0], None))
+            out.append((r, s, batch([s])[0], None))
         except PluginError as exc:
             out.append((r, s, None, _one_line(exc)))
     return out

@@ -30,7 +30,12 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def metrics_figure(summary: pd.DataFrame, methods: list[str], size: int, path: Path) -> Path:
+def _where(size: int, p: float, map_name: str | None) -> str:
+    return f"map {map_name}" if map_name else f"size {size}, obstacle_prob {p:g}"
+
+
+def metrics_figure(summary: pd.DataFrame, methods: list[str], size: int, path: Path,
+                   map_name: str | None = None) -> Path:
     """The paper's figure: rows exploration time (log axis), rounds, cost, efficiency,
     communication; a column per obstacle probability; x = agents; a line per method with std error
     bars."""
@@ -54,7 +59,7 @@ def metrics_figure(summary: pd.DataFrame, methods: list[str], size: int, path: P
                 ax.set_yscale("log")
             ax.set_xticks(sorted(s["agents"].unique()))
             if i == 0:
-                ax.set_title(f"size {size}, obstacle_prob {p:g}", fontsize=10)
+                ax.set_title(_where(size, p, map_name), fontsize=10)
             if j == 0:
                 ax.set_ylabel(METRIC_LABELS[m], fontsize=9)
             if i == len(METRICS) - 1:
@@ -67,7 +72,8 @@ def metrics_figure(summary: pd.DataFrame, methods: list[str], size: int, path: P
     return _save(fig, path)
 
 
-def composite_figure(composite: pd.DataFrame, methods: list[str], size: int, path: Path) -> Path:
+def composite_figure(composite: pd.DataFrame, methods: list[str], size: int, path: Path,
+                     map_name: str | None = None) -> Path:
     """Composite index (higher is better) against agents, a panel per obstacle probability."""
     c = composite[composite["size"] == size]
     probs = sorted(c["obstacle_prob"].unique(), reverse=True)
@@ -80,7 +86,7 @@ def composite_figure(composite: pd.DataFrame, methods: list[str], size: int, pat
             if not g.empty:
                 ax.plot(g["agents"], g["score"], marker="o", markersize=3, color=colors[method],
                         label=method)
-        ax.set_title(f"size {size}, obstacle_prob {p:g}", fontsize=10)
+        ax.set_title(_where(size, p, map_name), fontsize=10)
         ax.set_xticks(sorted(c["agents"].unique()))
         ax.set_xlabel("agents", fontsize=9)
         ax.set_ylabel("composite index (higher is better)", fontsize=9)

@@ -4,6 +4,12 @@ A *variant* is a selector with one fixed set of resolved parameters. A *cell* is
 (agents, size, obstacle_prob). Repetition ``r`` of a cell uses the seed :func:`rep_seed` derives
 from the sweep seed, size, obstacle probability, agent count and ``r`` -- never from the selector --
 so every method is run on the same mazes and starts (common random numbers).
+
+A sweep on a map (``SweepSpec(map=PATH)``) runs every cell on that map, with ``map_factory``'s
+random starts per seed. Its cells have one size, the map's ``max(rows, cols)``, and one obstacle
+probability (meaningless on a map; kept for the seed and the tables), so :func:`rep_seed` gets that
+size and probability and rep ``r`` of a cell still has the same seed, hence the same starts, for
+every selector.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ import itertools
 import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
@@ -97,16 +104,30 @@ class Cell:
 
 @dataclass(frozen=True)
 class Base:
-    """What every cell of one dataset directory shares."""
+    """What every cell of one dataset directory shares.
+
+    :param map: the map's file name (``None``: generated mazes); ``map_digest`` identifies its grid.
+    """
 
     seed: int = 0
     partitioner: str = "voronoi"
     comm: str = "broadcast"
     view_range: int = 2
+    map: str | None = None
+    map_digest: str | None = None
 
     def as_dict(self) -> dict:
-        return {"seed": self.seed, "partitioner": self.partitioner, "comm": self.comm,
-                "view_range": self.view_range}
+        out = {"seed": self.seed, "partitioner": self.partitioner, "comm": self.comm,
+               "view_range": self.view_range}
+        if self.map is not None:  # absent for maze sweeps, so their cell keys are unchanged
+            out.update(map=self.map, map_digest=self.map_digest)
+        return out
+
+
+def grid_digest(grid) -> str:
+    """16 hex digits identifying a map's grid (shape and cells)."""
+    g = np.ascontiguousarray(grid, dtype=np.int8)
+    return hashlib.sha256(repr(g.shape).encode() + g.tobytes()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -119,6 +140,10 @@ class SweepSpec:
         several variants; several parameters make their product.
     :param label_params: name every variant by its parameters (``cu-lvp[lambda=0.3]``) even when a
         selector has only one variant (used by ``tune``).
+    :param map: a map file (see :func:`mazex.core.maps.load_map`) that every run uses instead of a
+        generated maze. ``sizes`` is then not used (the cells' size is the map's
+        ``max(rows, cols)``) and ``obstacle_probs`` must be the default or one value (the default
+        becomes its first value, 0.85): there is a single cell per variant x agents.
     """
 
     selectors: tuple[str, ...] = PAPER_SELECTORS
@@ -132,9 +157,11 @@ class SweepSpec:
     view_range: int = 2
     params: tuple[tuple[str, tuple[str, ...]], ...] = ()
     label_params: bool = False
+    map: str | None = None
 
     @property
     def base(self) -> Base:
+        """The shared settings without the map's identity (see :attr:`Plan.base`)."""
         return Base(self.seed, self.partitioner, self.comm, self.view_range)
 
 
@@ -147,6 +174,14 @@ class Plan:
     variants: list[Variant]
     cells: list[Cell]
     param_types: dict[str, type] = field(default_factory=dict)
+    map_spec: Any = None  # the loaded MapSpec of a map sweep, else None
+
+    @property
+    def map_path(self) -> str | None:
+        """The map file as an absolute path (what workers load), or ``None``."""
+        if self.map_spec is None:
+            return None
+        return str(Path(self.map_spec.path).resolve())
 
     @property
     def total_runs(self) -> int:
@@ -173,9 +208,15 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
         parameter no listed selector takes, a cell that :func:`mazex.core.validate` rejects).
     """
     registry = registry or default_registry()
+    map_spec = None
+    if spec.map is not None:
+        from mazex.core.maps import load_map
+
+        map_spec = load_map(spec.map)  # ExploreError "map FILE: problem"
     _require("--selector", spec.selectors)
     _require("--agents", spec.agents)
-    _require("--size", spec.sizes)
+    if map_spec is None:
+        _require("--size", spec.sizes)
     _require("--obstacle-prob", spec.obstacle_probs)
     if spec.reps < 1:
         raise ExploreError(f"reps must be at least 1, got {spec.reps}")
@@ -186,7 +227,11 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
             raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")
     partitioner = registry.get("partitioner", spec.partitioner).name
     comm = registry.get("comm", spec.comm).name
-    base = Base(spec.seed, partitioner, comm, spec.view_range)
+    if map_spec is None:
+        base = Base(spec.seed, partitioner, comm, spec.view_range)
+    else:
+        base = Base(spec.seed, partitioner, comm, spec.view_range, map_spec.name,
+                    grid_digest(map_spec.grid))
     selectors = _dedupe([registry.get("selector", s.strip()).name for s in spec.selectors])
 
     # which parameter values apply to which selector
@@ -231,6 +276,19 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
     agents = _dedupe([int(a) for a in spec.agents])
     sizes = _dedupe([int(s) for s in spec.sizes])
     probs = _dedupe([float(p) for p in spec.obstacle_probs])
+    if map_spec is not None:
+        from mazex.core.maps import map_factory
+
+        if len(probs) > 1:
+            if tuple(float(p) for p in spec.obstacle_probs) != PAPER_OBSTACLE_PROBS:
+                raise ExploreError(f"--obstacle-prob is not used with --map; give at most one value, "
+                                   f"got {len(probs)}")
+            probs = probs[:1]
+        sizes = [map_spec.size]
+        for a in agents:
+            if a < 1:
+                raise ExploreError(f"agents must be at least 1, got {a}")
+            map_factory(map_spec, a)  # too many agents for the map: an error now
     cells = []
     for v in variants:
         for size in sizes:
@@ -239,7 +297,7 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
                     cell = Cell(v, a, size, p)
                     validate(cell.config(base), registry)
                     cells.append(cell)
-    return Plan(spec, base, variants, cells, param_types)
+    return Plan(spec, base, variants, cells, param_types, map_spec)
 
 
 def chunk_ranges(missing: Sequence[int], chunk: int) -> list[tuple[int, int]]:

@@ -113,9 +113,34 @@ def _animation_cell(df: pd.DataFrame) -> tuple[int, float, int]:
     return size, float(probs[0]), int(agents[(len(agents) - 1) // 2])
 
 
-def animations(df: pd.DataFrame, methods: list[str], out: Path) -> tuple[list[tuple[str, str, int]], str]:
+def _sweep_map(df: pd.DataFrame, dataset: Path | None):
+    """``(MapSpec or None, problem or None)`` of a map sweep's dataset; ``(None, None)`` for mazes.
+    The map is found through ``map_path`` in the dataset's ``_sweep.json``."""
+    names = df["map"].dropna().unique() if "map" in df.columns else []
+    if len(names) == 0:
+        return None, None
+    from mazex.core.maps import load_map
+    from mazex.core.study.plan import grid_digest
+    from mazex.core.study.store import read_manifest
+
+    manifest = read_manifest(dataset) if dataset is not None else {}
+    path = manifest.get("map_path")
+    if not path:
+        return None, f"the dataset does not record where map {names[0]} is"
+    try:
+        spec = load_map(path)
+    except ExploreError as exc:
+        return None, str(exc)
+    if grid_digest(spec.grid) != manifest.get("base", {}).get("map_digest"):
+        return None, f"map {path} changed since the sweep"
+    return spec, None
+
+
+def animations(df: pd.DataFrame, methods: list[str], out: Path,
+               dataset: Path | None = None) -> tuple[list[tuple[str, str, int]], str]:
     """One GIF per method on the same maze (the first rep of one cell), if ``mazex.core.animate``
-    exists. Returns ``([(method, file, frames)], note)``."""
+    exists; for a map sweep on its map (from ``dataset``'s ``_sweep.json``), with the same starts
+    as the runs. Returns ``([(method, file, frames)], note)``."""
     try:
         animate = importlib.import_module("mazex.core.animate")
     except ModuleNotFoundError as exc:
@@ -125,7 +150,15 @@ def animations(df: pd.DataFrame, methods: list[str], out: Path) -> tuple[list[tu
     animate_run = getattr(animate, "animate_run", None)
     if animate_run is None:
         return [], "Animations skipped: mazex.core.animate has no animate_run."
+    map_spec, problem = _sweep_map(df, dataset)
+    if problem is not None:
+        return [], f"Animations skipped: {problem}."
     size, p, agents = _animation_cell(df)
+    factory = None
+    if map_spec is not None:
+        from mazex.core.maps import map_factory
+
+        factory = map_factory(map_spec, agents)
     cell = df[(df["size"] == size) & (df["obstacle_prob"] == p) & (df["agents"] == agents)]
     rep0 = int(cell["rep"].min())
     seed = None
@@ -143,13 +176,15 @@ def animations(df: pd.DataFrame, methods: list[str], out: Path) -> tuple[list[tu
                                   options=ModelOptions(view_range=int(r["view_range"])))
         name = f"anim-{_slug(method)}.gif"
         try:
-            frames = int(animate_run(config, seed, out / name))
+            extra = {} if factory is None else {"maze_factory": factory}
+            frames = int(animate_run(config, seed, out / name, **extra))
         except Exception as exc:  # an animation is a bonus: never fail the report over it
             problems.append(f"{method}: {type(exc).__name__}: {exc}")
             continue
         made.append((method, name, frames))
-    note = (f"Every method on the same maze: size {size}, obstacle_prob {p:g}, {agents} agents, "
-            f"seed {seed} (rep {rep0}).")
+    where = (f"map {map_spec.name} ({map_spec.rows}x{map_spec.cols})" if map_spec is not None
+             else f"size {size}, obstacle_prob {p:g}")
+    note = f"Every method on the same maze: {where}, {agents} agents, seed {seed} (rep {rep0})."
     if problems:
         note += " Not animated: " + "; ".join(problems)
     return made, note
@@ -214,13 +249,16 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
           + to_markdown(s_head, s_rows))
 
     sizes = sorted(int(s) for s in df["size"].unique())
+    maps = sorted(df["map"].dropna().unique()) if "map" in df.columns else []
+    map_name = maps[0] if len(maps) == 1 else None  # a directory keeps one map
 
     def per_size(stem: str, size: int) -> str:
         return f"{stem}.png" if len(sizes) == 1 else f"{stem}-size{size}.png"
 
     metric_pngs = []
     for size in sizes:
-        metric_pngs.append(figures.metrics_figure(summary, methods, size, out / per_size("metrics", size)))
+        metric_pngs.append(figures.metrics_figure(summary, methods, size, out / per_size("metrics", size),
+                                                  map_name))
     files += metric_pngs
 
     means = cell_means(df)
@@ -229,7 +267,8 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     files.append(out / "composite.csv")
     c_head, c_rows = composite_table(comp)
     write("composite.md", "# Composite index (higher is better)\n\n" + to_markdown(c_head, c_rows))
-    comp_pngs = [figures.composite_figure(comp, methods, size, out / per_size("composite", size))
+    comp_pngs = [figures.composite_figure(comp, methods, size, out / per_size("composite", size),
+                                          map_name)
                  for size in sizes]
     files += comp_pngs
 
@@ -251,7 +290,7 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
 
     anims, note = ([], "Animations not requested.")
     if animate:
-        anims, note = animations(df, methods, out)
+        anims, note = animations(df, methods, out, Path(dataset))
     files += [out / name for _, name, _ in anims]
     result.animation_note = note
 
@@ -259,8 +298,10 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
              f"<title>mazex study report</title><style>{CSS}</style></head><body>",
              "<h1>mazex study report</h1>",
              f"<p>{result.runs} runs of {len(methods)} methods "
-             f"({html.escape(', '.join(methods))}); sizes {', '.join(map(str, sizes))}; "
-             f"{result.failed} failed runs (left out of every statistic).</p>",
+             f"({html.escape(', '.join(methods))}); "
+             + (f"on map {html.escape(', '.join(maps))} (obstacle_prob not used); " if maps else
+                f"sizes {', '.join(map(str, sizes))}; ")
+             + f"{result.failed} failed runs (left out of every statistic).</p>",
              "<h2>Metrics</h2><p>Mean with standard-deviation error bars; exploration time on a log "
              "axis. <a href=\"summary.csv\">summary.csv</a>, <a href=\"summary.md\">summary.md</a></p>"]
     parts += [f"<p><img src=\"{p.name}\" alt=\"metrics\"></p>" for p in metric_pngs]

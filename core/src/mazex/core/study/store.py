@@ -4,8 +4,9 @@ Layout of ``DIR``:
 
 - ``part-<selector>-<cellkey>-<start>-<stop>.parquet``: the runs of reps ``[start, stop)`` of one
   cell (``cellkey`` is :meth:`Cell.key`, 16 hex digits). Every file has the same schema.
-- ``_sweep.json``: the manifest (the shared seed, partitioner, comm, view range, the parameter
-  columns); ``_``-prefixed names are ignored by pyarrow.
+- ``_sweep.json``: the manifest (the shared seed, partitioner, comm, view range, for a map sweep
+  the map's name and grid digest under ``base`` and its absolute path as ``map_path``, the
+  parameter columns); ``_``-prefixed names are ignored by pyarrow.
 - ``.lock``: held (``flock``) by the sweep writing the directory; ``.tmp-*``: a file being written.
 
 A chunk file is written under a ``.tmp-`` name, flushed to disk and renamed into place with
@@ -42,7 +43,7 @@ PART_RE = re.compile(r"^part-(?:[a-z0-9-]*-)?(?P<key>[0-9a-f]{16})-(?P<start>\d+
 #: ``run_batch`` row that is not listed here is not stored: add it here when a metric is added.
 BASE_SCHEMA = pa.schema([
     ("selector", pa.string()), ("partitioner", pa.string()), ("comm", pa.string()),
-    ("size", pa.int64()), ("rows", pa.int64()), ("cols", pa.int64()),
+    ("size", pa.int64()), ("rows", pa.int64()), ("cols", pa.int64()), ("map", pa.string()),
     ("obstacle_prob", pa.float64()), ("agents", pa.int64()), ("view_range", pa.int64()),
     ("params", pa.string()), ("seed", pa.int64()), ("rep", pa.int64()),
     ("rounds", pa.int64()), ("exploration_cost", pa.int64()),
@@ -98,12 +99,22 @@ def check_out_dir(out: Path) -> None:
         raise ExploreError(f"{out} is a file, not a directory")
 
 
+def read_manifest(out: Path | str) -> dict:
+    """The ``_sweep.json`` of a dataset directory (``{}`` when there is none or it is unreadable)."""
+    try:
+        return json.loads((Path(out) / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return {}
+
+
 class Store:
     """An open, locked dataset directory. Use as a context manager."""
 
-    def __init__(self, out: Path | str, base: Base, param_types: dict[str, type]):
+    def __init__(self, out: Path | str, base: Base, param_types: dict[str, type],
+                 map_path: str | None = None):
         self.out = Path(out)
         self.base = base
+        self.map_path = map_path
         self._wanted = {param_column(n): _ARROW_OF[t] for n, t in param_types.items()}
         self._lock_fd = None
         self.schema: pa.Schema | None = None
@@ -157,10 +168,11 @@ class Store:
                 manifest = json.loads(path.read_text())
             except (OSError, ValueError) as exc:
                 raise ExploreError(f"{path} is not a sweep manifest: {exc}") from None
-            old = manifest.get("base", {})
-            if old != self.base.as_dict():
-                diff = ", ".join(f"{k} {old.get(k)!r} (now {v!r})"
-                                 for k, v in self.base.as_dict().items() if old.get(k) != v)
+            old, new = manifest.get("base", {}), self.base.as_dict()
+            if old != new:
+                names = list(new) + [k for k in old if k not in new]
+                diff = ", ".join(f"{k} {old.get(k)!r} (now {new.get(k)!r})"
+                                 for k in names if old.get(k) != new.get(k))
                 raise ExploreError(f"{self.out} holds a sweep with {diff}; use another --out")
             columns = dict(manifest.get("param_columns", {}))
         else:
@@ -183,6 +195,8 @@ class Store:
                                 [(n, _arrow_type(columns[n])) for n in sorted(columns)])
         self._migrate()
         manifest = {"format": FORMAT, "base": self.base.as_dict(), "param_columns": columns}
+        if self.map_path is not None:  # where the report finds the map for its animations
+            manifest["map_path"] = self.map_path
         _atomic_write_bytes(path, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
 
     def _migrate(self) -> None:

@@ -1,7 +1,11 @@
-"""``explore sweep``: every variant x agents x size x obstacle_prob x rep, resumable, on any executor."""
+"""``explore sweep``: every variant x agents x size x obstacle_prob x rep, resumable, on any executor.
+
+With ``SweepSpec(map=PATH)`` every run is on that map (one size and obstacle probability per
+sweep, see :mod:`mazex.core.study.plan`); the directory then keeps that map."""
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,9 +45,11 @@ class SweepResult:
 
 def records(plan: Plan, cell: Cell, outcomes: list[Outcome]) -> list[dict[str, Any]]:
     """Dataset rows of one chunk: ``explore run --json`` keys plus ``rep``, ``error`` and one
-    ``param_<name>`` column per selector parameter; ``params`` is canonical JSON."""
+    ``param_<name>`` column per selector parameter; ``params`` is canonical JSON; ``map`` is the
+    map's file name (``None`` on generated mazes)."""
     base = plan.base
-    rows, cols = grid_shape(cell.size)
+    spec = plan.map_spec
+    rows, cols = grid_shape(cell.size) if spec is None else (spec.rows, spec.cols)
     out = []
     for rep, seed, row, error in outcomes:
         if row is not None:
@@ -55,6 +61,7 @@ def records(plan: Plan, cell: Cell, outcomes: list[Outcome]) -> list[dict[str, A
                    "obstacle_prob": cell.obstacle_prob, "agents": cell.agents,
                    "view_range": base.view_range, "params": cell.variant.params_json,
                    "completed": False}
+        rec["map"] = None if spec is None else spec.name
         rec.update(seed=seed, rep=rep, error=error)
         for k, v in cell.variant.params:
             rec[param_column(k)] = v
@@ -75,7 +82,8 @@ def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int) -> list[tuple
             rr = tuple(range(start, stop))
             seeds = tuple(rep_seed(plan.base.seed, cell.size, cell.obstacle_prob, cell.agents, r)
                           for r in rr)
-            out.append((cell, key, ChunkTask(index, config, rr, seeds)))
+            out.append((cell, key, ChunkTask(index, config, rr, seeds, plan.map_path,
+                                             plan.base.map_digest)))
     out.sort(key=lambda item: (item[2].start, item[2].index))
     return out
 
@@ -101,7 +109,9 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     registry = registry or default_registry()
     plan = resolve(spec, registry)
     runner = make_executor(executor, workers, scheduler, registry)
-    with Store(out, plan.base, plan.param_types) as store:
+    for note in (plan.map_spec.notes if plan.map_spec is not None else ()):
+        print(f"note: map {plan.map_spec.name}: {note}", file=sys.stderr)
+    with Store(out, plan.base, plan.param_types, map_path=plan.map_path) as store:
         done = store.done()
         before = store.part_files()
         keys = [c.key(plan.base) for c in plan.cells]
