@@ -182,3 +182,26 @@ def test_repeated_launches_take_the_fast_path_and_match_references():
         for vr in (1, 4, 20):
             assert np.array_equal(unex(masked, vr), ref.unex_ref(masked, vr))
     assert ops._K["bfs"].fast is not None
+
+
+def test_plan_with_a_rank_matches_reference():
+    from mazex.kernels import plan
+
+    rng = np.random.default_rng(21)
+    n, a, h, w = 6, 2, 9, 11
+    known = rng.choice(np.array([-1, 0, 0, 0, 1], dtype=np.int8), size=(n, a, h, w))
+    steps = np.zeros((n, a, h, w), dtype=np.int32)
+    pos = np.stack([rng.integers(0, h, (n, a)), rng.integers(0, w, (n, a))], 2).astype(np.int32)
+    goal = np.stack([rng.integers(0, h, (n, a)), rng.integers(0, w, (n, a))], 2).astype(np.int32)
+    rank = np.stack([rng.permutation(h * w).reshape(h, w) for _ in range(n)]).astype(np.int32)
+    active = np.ones(n, dtype=bool)
+    got = plan(known, steps, pos, goal, 0, None, active, rank=rank)
+    assert np.array_equal(got, ref.plan_ref(known, steps, pos, goal, 0, None, active, rank=rank))
+    # an open 3x3 from (0,0) to (2,2): the rank decides which of the two first steps is taken
+    open3 = np.zeros((1, 1, 3, 3), dtype=np.int8)
+    start, target = np.array([[[0, 0]]], np.int32), np.array([[[2, 2]]], np.int32)
+    r1 = np.arange(9, dtype=np.int32).reshape(1, 3, 3)      # lowest ranks on the top row
+    r2 = np.arange(9, dtype=np.int32).reshape(1, 3, 3).transpose(0, 2, 1).copy()  # left column
+    steps1 = np.zeros((1, 1, 3, 3), np.int32)
+    assert tuple(plan(open3, steps1, start, target, 0, None, np.array([True]), rank=r1)[0]) == (0, 1)
+    assert tuple(plan(open3, steps1, start, target, 0, None, np.array([True]), rank=r2)[0]) == (1, 0)

@@ -83,6 +83,8 @@ class FrameRenderer:
         self._diagonal = (yy + xx) // max(2, self.cell // 3)  # stripe number of each pixel
         self.goals = getattr(engine.selector, "mode", "goal") == "goal"
         self.order = getattr(engine.selector, "path_order", "durl")
+        if self.order not in ("durl", "ulrd"):  # per-run priorities ("random"): drawn in SPEC order
+            self.order = "durl"
         self.label = label
         self.grid_w, self.grid_h = self.W * self.cell, self.H * self.cell
         self.width = max(self.grid_w, MIN_WIDTH)

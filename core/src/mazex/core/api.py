@@ -239,9 +239,10 @@ class GoalSelector(Plugin):
 
     kind: ClassVar[str] = "selector"
     mode: ClassVar[str] = "goal"
-    #: trace-back order of the engine's path planning: "durl" (the SPEC's down, up, right, left)
-    #: or "ulrd" (the smallest (row, col) predecessor, the reference's Dijkstra path); see
-    #: :data:`mazex.kernels.ops.TRACE_ORDERS`.
+    #: trace-back order of the engine's path planning: "durl" (the SPEC's down, up, right, left),
+    #: "ulrd" (the smallest (row, col) predecessor, the reference's Dijkstra path; see
+    #: :data:`mazex.kernels.ops.TRACE_ORDERS`) or "random" (a fixed per-run priority from the
+    #: run's seed, standing in for the reference's A* ties).
     path_order: str = "durl"
     #: whose map decides that a goal is "no longer unknown" (SPEC 5): "own" (the agent's, after
     #: its group's merge) or "central" (anyone pushed it: the reference's cu-mnm).

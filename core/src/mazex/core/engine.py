@@ -86,7 +86,7 @@ class Engine:
 
     def __init__(self, truth: np.ndarray, starts: np.ndarray, selector: GoalSelector,
                  partitioner: Partitioner, comm: CommModel, options: ModelOptions = ModelOptions(),
-                 profile: bool = False):
+                 profile: bool = False, seeds=None):
         truth = np.ascontiguousarray(truth, dtype=np.int8)
         starts = np.ascontiguousarray(starts, dtype=np.int32)
         self.B, self.H, self.W = truth.shape
@@ -122,6 +122,9 @@ class Engine:
             step_seconds=np.zeros(B), total_seconds=np.zeros(B),
         )
         self._rows = np.arange(B)
+        # per-run seeds: they key the per-run path priorities of selectors with path_order "random"
+        self.seeds = np.arange(B) if seeds is None else np.asarray(seeds, dtype=np.int64)
+        self._ranks = None
         self.target = self.s.target = self._target_area()
         self.target_cells = self.target.reshape(B, -1).sum(axis=1)
 
@@ -215,7 +218,10 @@ class Engine:
         here = s.pos[:, i].copy()
         if self.selector.mode == "goal":
             # BFS to the goal and trace-back in one kernel launch over the batch
-            nxt = plan(s.known, s.steps_off, s.pos, s.goal, i, limit, act, self.selector.path_order)
+            if self.selector.path_order == "random":
+                nxt = plan(s.known, s.steps_off, s.pos, s.goal, i, limit, act, rank=self._path_ranks())
+            else:
+                nxt = plan(s.known, s.steps_off, s.pos, s.goal, i, limit, act, self.selector.path_order)
             t = self._tick("planning", t)
         else:
             if limit is not None:
@@ -320,6 +326,18 @@ class Engine:
                     rows = np.nonzero(need & use)[0]
                     taken[rows, s.goal[rows, slot, 0], s.goal[rows, slot, 1]] = True
             served[:, i] |= active
+
+    def _path_ranks(self) -> np.ndarray:
+        """``(B, H, W)`` a fixed pseudo-random priority of each cell per run, from the run's seed:
+        with ``path_order == "random"`` the trace-back steps to the nearer neighbour of lowest
+        priority. It stands in for the reference's A* (cu-mnm), whose ties fell in a fixed but
+        arbitrary per-process order (Python's string hashing)."""
+        if self._ranks is None:
+            self._ranks = np.stack([
+                np.random.default_rng([int(seed), 0xA57A]).permutation(self.H * self.W)
+                .reshape(self.H, self.W) for seed in self.seeds
+            ]).astype(np.int32)
+        return self._ranks
 
     def _goals_known(self, slot: int | None = None) -> np.ndarray:
         """Whether each agent's goal is no longer unknown: ``(B, A)``, or ``(B,)`` for one slot;

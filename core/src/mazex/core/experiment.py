@@ -115,7 +115,7 @@ def run_batch(config: ExperimentConfig, seeds: Sequence[int], registry: Registry
     if len(shapes) != 1:
         raise ExploreError("all runs of a batch must share one grid shape")
     engine = Engine(np.stack(grids), np.stack(starts), selector, partitioner, comm, config.options,
-                    profile=profile is not None)
+                    profile=profile is not None, seeds=seeds)
     if engine_hook is not None:
         engine_hook(engine)
     state = engine.run(on_step=on_step, on_round=on_round)

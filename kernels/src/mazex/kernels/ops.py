@@ -112,6 +112,24 @@ def _build():
         return nr, nc
 
     @ti.func
+    def _step_back_rank(dist: ti.template(), rank: ti.template(), base, r, c, h, w):
+        # the neighbour one step nearer the source with the lowest rank (a per-run priority)
+        d = dist[base + r * w + c]
+        nr = -1
+        nc = -1
+        best = 2147483647
+        for k in ti.static(range(4)):
+            rr = r + ti.static((1, -1, 0, 0)[k])
+            cc = c + ti.static((0, 0, 1, -1)[k])
+            if 0 <= rr < h and 0 <= cc < w:
+                j = base + rr * w + cc
+                if dist[j] == d - 1 and rank[j] < best:
+                    best = rank[j]
+                    nr = rr
+                    nc = cc
+        return nr, nc
+
+    @ti.func
     def _visit(dist: ti.template(), passable: ti.template(), queue: ti.template(), inb, i, j, jc,
                d1, qb, tail):
         # branch-free: enter cell j (grid index jc) when in bounds, unseen and passable; an
@@ -472,7 +490,7 @@ def _build():
     @ti.kernel
     def plan_k(known: i8, steps_off: i32, pos: i32, goal: i32, agent: ti.i32, limit: ti.i32,
                active: i8, order: i32, dist: i32, queue: i32, nxt: i32, n_agents: ti.i32,
-               h: ti.i32, w: ti.i32):
+               h: ti.i32, w: ti.i32, rank: i32, use_rank: ti.i32):
         n_runs = active.shape[0]
         hw = h * w
         ti.loop_config(serialize=serial)
@@ -533,7 +551,10 @@ def _build():
                     while dist[base + r * w + c] > 0:
                         fr = r
                         fc = c
-                        r, c = _step_back(dist, order, base, r, c, h, w)
+                        if use_rank != 0:
+                            r, c = _step_back_rank(dist, rank, base, r, c, h, w)
+                        else:
+                            r, c = _step_back(dist, order, base, r, c, h, w)
                     nxt[2 * n] = fr
                     nxt[2 * n + 1] = fc
 
@@ -546,7 +567,8 @@ def _build():
         unex=_Launcher(unex_k, (A8, int, A32, int, int)),
         sense=_Launcher(sense_k, (A8, A8, A32, int, int, A8, int, int, int)),
         group_merge=_Launcher(group_merge_k, (A8, A8, A32, int, int, int, int)),
-        plan=_Launcher(plan_k, (A8, A32, A32, A32, int, int, A8, A32, A32, A32, A32, int, int, int)),
+        plan=_Launcher(plan_k, (A8, A32, A32, A32, int, int, A8, A32, A32, A32, A32, int, int, int,
+                                A32, int)),
     )
     return _K
 
@@ -746,13 +768,14 @@ def group_merge(known: np.ndarray, members: np.ndarray, pos: np.ndarray, agent: 
 
 
 def plan(known: np.ndarray, steps_off: np.ndarray, pos: np.ndarray, goal: np.ndarray, agent: int,
-         limit: int | None, active: np.ndarray, order="durl") -> np.ndarray:
+         limit: int | None, active: np.ndarray, order="durl", rank: np.ndarray | None = None) -> np.ndarray:
     """The planning step of SPEC section 4.2 for agent ``agent`` of every active run.
 
     BFS on the agent's known map from its cell (unknown and free passable; walls, agent marks and
     cells stepped off more than ``limit`` times blocked) up to its goal, then the trace-back in
-    ``order``. Returns ``(N, 2)`` the next cell: the first step of the path, or the agent's own cell
-    when the goal is its own cell, unreachable, or the run inactive.
+    ``order``, or, with ``rank`` ``(N, H, W)``, to the nearer neighbour of lowest rank. Returns
+    ``(N, 2)`` the next cell: the first step of the path, or the agent's own cell when the goal is
+    its own cell, unreachable, or the run inactive.
     """
     k = _build()
     n, a, h, w = known.shape
@@ -763,5 +786,10 @@ def plan(known: np.ndarray, steps_off: np.ndarray, pos: np.ndarray, goal: np.nda
         k["plan"](_c(known, np.int8).reshape(-1), _c(steps_off, np.int32).reshape(n * a * h * w),
                   _c(pos, np.int32).reshape(n * a * 2), _c(goal, np.int32).reshape(n * a * 2),
                   int(agent), -1 if limit is None else int(limit), _c(active, np.int8).reshape(n),
-                  _order(order), dist, queue, nxt.reshape(-1), a, h, w)
+                  _order(order), dist, queue, nxt.reshape(-1), a, h, w,
+                  _NO_RANK if rank is None else _c(rank, np.int32).reshape(n * h * w),
+                  0 if rank is None else 1)
     return nxt
+
+
+_NO_RANK = np.zeros(1, dtype=np.int32)

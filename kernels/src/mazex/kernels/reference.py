@@ -174,7 +174,23 @@ def group_merge_ref(known, members, pos, agent):
                 known[i, k] = merged
 
 
-def plan_ref(known, steps_off, pos, goal, agent, limit, active, order=NEIGHBOURS):
+def trace_rank_ref(dist2d, target, rank2d):
+    """Like :func:`trace_ref`, stepping to the nearer neighbour of lowest rank."""
+    h, w = dist2d.shape
+    r, c = (int(v) for v in target)
+    if dist2d[r, c] < 0:
+        return []
+    path = [(r, c)]
+    while dist2d[r, c] > 0:
+        d = dist2d[r, c]
+        options = [(rank2d[r + dr, c + dc], r + dr, c + dc) for dr, dc in NEIGHBOURS
+                   if 0 <= r + dr < h and 0 <= c + dc < w and dist2d[r + dr, c + dc] == d - 1]
+        _, r, c = min(options)
+        path.append((r, c))
+    return path
+
+
+def plan_ref(known, steps_off, pos, goal, agent, limit, active, order=NEIGHBOURS, rank=None):
     n, _, h, w = known.shape
     nxt = pos[:, agent].astype(np.int32).copy()
     for i in range(n):
@@ -185,7 +201,10 @@ def plan_ref(known, steps_off, pos, goal, agent, limit, active, order=NEIGHBOURS
         if limit is not None:
             passable &= steps_off[i, agent] <= limit
         dist = bfs_ref(passable[None], pos[i, agent][None])[0]
-        path = trace_ref(dist, goal[i, agent], order)
+        if rank is None:
+            path = trace_ref(dist, goal[i, agent], order)
+        else:
+            path = trace_rank_ref(dist, goal[i, agent], rank[i])
         if len(path) > 1:
             nxt[i] = path[-2]
     return nxt

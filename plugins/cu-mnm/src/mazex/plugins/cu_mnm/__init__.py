@@ -7,7 +7,12 @@ other agent once; for another member ``k`` it counts ``i`` twice, as the referen
 
 The reference's cu-mnm kept a goal only while it was unknown in the *central* map (anyone's
 discovery makes the agent choose again), where the other methods look at the agent's own map;
-``keep_goal=central`` (the default) does the same, ``keep_goal=own`` follows the SPEC."""
+``keep_goal=central`` (the default) does the same, ``keep_goal=own`` follows the SPEC.
+
+It also moved along an A* path whose ties between equal shortest paths fell in an arbitrary but
+fixed order (Python's per-process string hashing), not down/up/right/left: ``path_order=random``
+(the default) traces back through a fixed pseudo-random priority per run, drawn from its seed;
+``path_order=durl`` is the SPEC's order."""
 
 import numpy as np
 
@@ -23,11 +28,15 @@ class CuMnm(GoalSelector):
         Param("keep_goal", "central", str,
               "a goal is kept while unknown in the central map (reference) or in the agent's own map (SPEC)",
               check=lambda v: v in ("central", "own"), check_doc="central or own"),
+        Param("path_order", "random", str,
+              "trace-back of its moves: random (per-run fixed priorities, like the reference's A*) or durl (SPEC)",
+              check=lambda v: v in ("random", "durl", "ulrd"), check_doc="random, durl or ulrd"),
     )
 
     def __init__(self, **params):
         super().__init__(**params)
         self.keep_goal_map = self.params["keep_goal"]
+        self.path_order = self.params["path_order"]
 
     def select(self, ctx):
         near = nearest_candidates(ctx)
