@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from mazex.core import Engine, ExperimentConfig, ExploreError, ModelOptions, PluginError, run_batch
+from mazex.core import ExperimentConfig, ExploreError, ModelOptions, PluginError, run_batch
 
 from conftest import grid_from
-from invariants import check_batch_independence, check_runs, strip_timing
+from invariants import check_batch_independence, check_runs
 
 
 def test_nf_invariants_over_random_runs():
@@ -14,7 +14,6 @@ def test_nf_invariants_over_random_runs():
 
 
 def test_nf_without_partition():
-    rows = []
     for r in run_batch(ExperimentConfig(selector="nf", partitioner="none", agents=3, size=15), range(5)):
         assert r["completed"] and r["partitioner"] == "none"
 

@@ -40,7 +40,6 @@ def test_walled_border_and_everything_reachable(p):
 def test_no_interior_cell_walled_in_on_four_sides():
     for seed in range(20):
         g = generate_maze(15, 15, 1.0, np.random.default_rng(seed))
-        inner = g[1:-1, 1:-1]
         four = g[2:, 1:-1] & g[:-2, 1:-1] & g[1:-1, 2:] & g[1:-1, :-2]
         assert not four.any()
 

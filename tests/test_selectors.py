@@ -4,7 +4,7 @@ invariants, determinism and batch independence for all six."""
 import numpy as np
 import pytest
 
-from mazex.core import Engine, ModelOptions
+from mazex.core import Engine
 
 from invariants import check_batch_independence, check_runs
 from selector_cases import goal_ctx, goal_of, known_from, move_ctx

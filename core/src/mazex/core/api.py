@@ -11,7 +11,7 @@ Cell values in known maps: -1 unknown, 0 free, 1 wall, 2 an agent stands here.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable, ClassVar
 
 import numpy as np

@@ -174,12 +174,10 @@ class Engine:
         bits = self._call(self.comm.exchange, self.s.known, self.s.pos, active)
         self.s.comm_bits += np.where(active, np.asarray(bits, dtype=np.int64), 0)
 
-    def _dist_from(self, i: int, rows: np.ndarray, extra_block: np.ndarray | None = None) -> np.ndarray:
+    def _dist_from(self, i: int, rows: np.ndarray) -> np.ndarray:
         """BFS from agent ``i`` on its known map for the runs in ``rows`` (others all -1)."""
         s = self.s
-        passable = (s.known[:, i] != WALL) & (s.known[:, i] != AGENT)
-        if extra_block is not None:
-            passable &= ~extra_block
+        passable = self.kernels.planning_passable(s.known[:, i])
         src = np.where(rows[:, None], s.pos[:, i], -1)
         return self.kernels.bfs(passable, src)
 

@@ -18,7 +18,7 @@ from mazex.core.errors import ExploreError
 from mazex.core.plugins import Registry, default_registry
 from mazex.core.study import figures
 from mazex.core.study.plan import SweepSpec, resolve
-from mazex.core.study.report import _num, to_markdown
+from mazex.core.study.report import to_markdown
 from mazex.core.study.stats import cell_means, copeland, with_methods
 from mazex.core.study.sweep import SweepResult, load_runs, run_sweep
 
