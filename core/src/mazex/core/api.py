@@ -442,13 +442,14 @@ def first_by_order(mask: np.ndarray, region: np.ndarray, tie_order: str = "row-m
         return first_rowmajor(mask)
     if tie_order != "set":
         raise ValueError(f"unknown tie order {tie_order!r}")
-    b = mask.shape[0]
-    out = np.full((b, 2), -1, dtype=np.int32)
-    big = np.iinfo(np.int32).max
-    for i in np.nonzero(mask.reshape(b, -1).any(axis=1))[0]:
-        rank = np.where(mask[i], set_order_rank(region[i]), big)
-        idx = int(rank.argmin())
-        out[i] = divmod(idx, mask.shape[2])
+    b, _, w = mask.shape
+    out = first_rowmajor(mask)  # right wherever there is at most one cell
+    tied = np.nonzero(mask.reshape(b, -1).sum(axis=1) > 1)[0]
+    if len(tied):
+        ranks = np.stack([set_order_rank(region[i]) for i in tied])
+        best = np.where(mask[tied], ranks, np.iinfo(np.int32).max).reshape(len(tied), -1).argmin(axis=1)
+        out[tied, 0] = best // w
+        out[tied, 1] = best % w
     return out
 
 

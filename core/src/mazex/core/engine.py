@@ -258,13 +258,15 @@ class Engine:
 
     def _reassign(self, active: np.ndarray) -> None:
         s = self.s
-        labels = reg_mod.label_map(s.region, s.owner)
+        labels = None  # the label map of the regions as they were before any reassignment
         central_unknown = (s.central == UNKNOWN) & self.target
         for i in range(self.A):
             open_cells = (s.known[:, i] == UNKNOWN) & s.region[:, i] & self.target
             empty = active & ~open_cells.reshape(self.B, -1).any(axis=1)
             if not empty.any():
                 continue
+            if labels is None:
+                labels = reg_mod.label_map(s.region, s.owner)
             dist = self._dist_from(i, empty)
             d = np.where(central_unknown & (dist >= 0), dist, _BIG)
             dmin = d.reshape(self.B, -1).min(axis=1)

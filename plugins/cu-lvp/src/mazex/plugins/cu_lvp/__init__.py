@@ -47,12 +47,12 @@ class CuLvp(GoalSelector):
         several = near.reshape(b, -1).sum(axis=1) > 1
         u_jgr = np.zeros(near.shape, dtype=np.float64)
         if several.any():
-            tied = near & several[:, None, None]
-            targets = padded_cells(tied)  # (B, K, 2)
-            unex = ctx.kernels.unex(ctx.known, ctx.view_range)
-            sums, _ = ctx.kernels.trace_sums(ctx.dist, targets, unex)
+            rows = np.nonzero(several)[0]  # Unex only where the path utility decides
+            targets = padded_cells(near[rows])  # (R, K, 2)
+            unex = ctx.kernels.unex(ctx.known[rows], ctx.view_range)
+            sums, _ = ctx.kernels.trace_sums(ctx.dist[rows], targets, unex)
             ok = targets[:, :, 0] >= 0
-            run = np.broadcast_to(np.arange(b)[:, None], ok.shape)[ok]
+            run = np.broadcast_to(rows[:, None], ok.shape)[ok]
             u_jgr[run, targets[ok][:, 0], targets[ok][:, 1]] = sums[ok]
         score = _normalise(u_mnm, near) + self.params["lambda"] * _normalise(u_jgr, near)
         goals = best_by_order(score, near, ctx.region, self.params["tie_order"])
