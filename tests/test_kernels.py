@@ -120,14 +120,12 @@ def test_trace_order_ulrd_takes_the_smallest_predecessor():
 
 
 @pytest.mark.parametrize("view_range", [1, 2, 3])
-def test_unex_kernel_matches_references(view_range):
-    from mazex.core.api import unex as unex_numpy
+def test_unex_kernel_matches_reference(view_range):
     from mazex.kernels import unex
 
     rng = np.random.default_rng(view_range)
     known = rng.integers(-1, 3, (3, 9, 11)).astype(np.int8)
     assert np.array_equal(unex(known, view_range), ref.unex_ref(known, view_range))
-    assert np.array_equal(unex_numpy(known, view_range), ref.unex_ref(known, view_range))
 
 
 def test_group_merge_matches_reference():

@@ -213,8 +213,8 @@ class Kernels:
     @staticmethod
     def unex(known: np.ndarray, view_range: int) -> np.ndarray:
         """``(B, H, W)`` count of unknown cells on the 8 sensor rays of length ``view_range`` from
-        each cell; a ray stops at a known wall or agent cell and at the grid edge (a Taichi kernel;
-        :func:`unex` is its numpy twin)."""
+        each cell; a ray stops at a known wall or agent cell and at the grid edge (a Taichi kernel,
+        tested against :func:`mazex.kernels.reference.unex_ref`)."""
         from mazex.kernels import unex as unex_kernel
 
         return unex_kernel(known, view_range)
@@ -309,9 +309,6 @@ class CommModel(Plugin):
 
 # --------------------------------------------------------------------------- shared helpers
 
-RAYS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
-
-
 def _shift(a: np.ndarray, dr: int, dc: int, fill) -> np.ndarray:
     """``out[..., r, c] = a[..., r + dr, c + dc]`` (``fill`` outside the grid)."""
     h, w = a.shape[-2:]
@@ -323,19 +320,6 @@ def _shift(a: np.ndarray, dr: int, dc: int, fill) -> np.ndarray:
     if rs.start < rs.stop and cs.start < cs.stop:
         out[..., rs, cs] = a[..., rs_src, cs_src]
     return out
-
-
-def unex(known: np.ndarray, view_range: int) -> np.ndarray:
-    """Unknown cells on the 8 rays of length ``view_range`` from every cell (the cell itself is
-    not counted); a ray stops at a known wall, a known agent cell or the grid edge."""
-    count = np.zeros(known.shape, dtype=np.int32)
-    for dr, dc in RAYS:
-        alive = np.ones(known.shape, dtype=bool)
-        for k in range(1, view_range + 1):
-            v = _shift(known, k * dr, k * dc, WALL)
-            count += alive & (v == UNKNOWN)
-            alive &= (v != WALL) & (v != AGENT)
-    return count
 
 
 def first_rowmajor(mask: np.ndarray) -> np.ndarray:
@@ -351,13 +335,7 @@ def first_rowmajor(mask: np.ndarray) -> np.ndarray:
 
 def argbest_rowmajor(score: np.ndarray, mask: np.ndarray, maximise: bool = True) -> np.ndarray:
     """``(B, 2)`` cell with the best ``score`` among ``mask`` per run, first row-major on ties."""
-    best = np.where(mask, score, -np.inf if maximise else np.inf)
-    if maximise:
-        target = best.reshape(best.shape[0], -1).max(axis=1)
-    else:
-        target = best.reshape(best.shape[0], -1).min(axis=1)
-    hit = mask & (best == target[:, None, None])
-    return first_rowmajor(hit)
+    return best_by_order(score, mask, None, "row-major", maximise)
 
 
 def nearest_candidates(ctx: GoalContext) -> np.ndarray:

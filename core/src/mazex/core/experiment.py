@@ -132,7 +132,6 @@ def run_batch(config: ExperimentConfig, seeds: Sequence[int], registry: Registry
         "obstacle_prob": config.obstacle_prob,
         "agents": config.agents,
         "view_range": config.options.view_range,
-        "params": dict(selector.params),
     }
     out = []
     for b, seed in enumerate(seeds):

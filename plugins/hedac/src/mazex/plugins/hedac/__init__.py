@@ -50,7 +50,7 @@ class Hedac(GoalSelector):
         masked = own.copy()
         masked[~ctx.region] = WALL
         source = (masked >= 0).reshape(b, -1).sum(axis=1).astype(np.float64)
-        passable_m = (masked != WALL) & (masked != AGENT)
+        passable_m = ctx.kernels.planning_passable(masked)
         dist_m = ctx.kernels.bfs(passable_m, np.where(ctx.need[:, None], here, -1))
         reach = ((masked == UNKNOWN) & (dist_m >= 0)).reshape(b, -1).any(axis=1)
         u = ctx.kernels.heat_field(masked, source, self.params["alpha"], self.params["iterations"],
@@ -78,7 +78,7 @@ class Hedac(GoalSelector):
         b = own.shape[0]
         rows = np.arange(b)
         here = ctx.pos[:, ctx.agent]
-        passable = (own != WALL) & (own != AGENT)
+        passable = ctx.kernels.planning_passable(own)
         dist = ctx.kernels.bfs(passable, np.where(rows_mask[:, None], here, -1))
         goal = self._goal[:, ctx.agent]
         g = np.maximum(goal, 0)
