@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mazex.core.api import AGENT, FREE, UNKNOWN, WALL
+from mazex.core.api import AGENT, FREE, UNKNOWN, WALL, Kernels
 from mazex.core.errors import ExploreError
 
 FRAME_MS = 150
@@ -152,7 +152,7 @@ class FrameRenderer:
         want = np.any(goal != pos, axis=1)
         if not want.any():
             return np.zeros((self.A, self.H, self.W), dtype=bool)
-        passable = (known != WALL) & (known != AGENT)
+        passable = Kernels.planning_passable(known)
         dist = bfs(passable, np.where(want[:, None], pos, -1).astype(np.int32))
         reach = want & (dist[np.arange(self.A), goal[:, 0], goal[:, 1]] > 0)
         targets = np.where(reach[:, None], goal, -1).astype(np.int32)
