@@ -252,6 +252,14 @@ class GoalSelector(Plugin):
     region_union: ClassVar[bool] = False
     idle_round_limit: ClassVar[int | None] = None
 
+    def fused_spec(self) -> dict | None:
+        """The fused-kernel twin of this selector, or ``None`` (the default: the engine calls
+        :meth:`select`). Only the built-in frontier selectors return one: ``{"kind": name,
+        "tie_order": ..., "lambda": ...}`` names their scoring inside
+        :mod:`mazex.kernels.goals`, which the engine then runs for the whole goal update. A
+        subclass that overrides :meth:`select` gets ``None`` (see :func:`fused_if_unchanged`)."""
+        return None
+
     def select(self, ctx: GoalContext) -> np.ndarray:
         """Return ``(B, 2)`` goal cells for the rows where ``ctx.need``; the agent's own cell means
         "no goal" (it waits)."""
@@ -452,3 +460,11 @@ def best_by_order(score: np.ndarray, mask: np.ndarray, region: np.ndarray, tie_o
     flat = best.reshape(best.shape[0], -1)
     target = flat.max(axis=1) if maximise else flat.min(axis=1)
     return first_by_order(mask & (best == target[:, None, None]), region, tie_order)
+
+
+def fused_if_unchanged(selector: GoalSelector, cls: type, kind: str, **extra) -> dict | None:
+    """A built-in selector's :meth:`GoalSelector.fused_spec`: the spec for ``kind``, or ``None``
+    when ``selector``'s class overrides ``cls.select`` (its own scoring must then run)."""
+    if type(selector).select is not cls.select:
+        return None
+    return {"kind": kind, "tie_order": selector.params["tie_order"], **extra}

@@ -28,9 +28,11 @@ from mazex.core.api import (
     MoveContext,
     Partitioner,
     first_rowmajor,
+    set_order_rank,
 )
 from mazex.core.errors import PluginError
 from mazex.kernels import group_merge, plan, sense
+from mazex.kernels.goals import GoalUpdate
 
 _BIG = np.iinfo(np.int32).max
 _NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
@@ -48,6 +50,10 @@ class ModelOptions:
         even if it already holds an unknown goal, and only served members' goals are withheld by the
         distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
         own pass on its second-best cell).
+    :param fused: run the goal update of a built-in frontier selector (nf, cu-mnm, cu-jgr, cu-lvp,
+        cu-bso) as one Taichi kernel launch per round (:mod:`mazex.kernels.goals`) instead of
+        calling its numpy ``select`` once per agent slot; the results are identical (tested), so
+        this only switches the implementation. Third-party selectors always take the numpy path.
     """
 
     view_range: int = 2
@@ -55,6 +61,7 @@ class ModelOptions:
     round_cap: int | None = None
     stop_when_idle: bool = True
     start_reselect: bool = True
+    fused: bool = True
 
 
 @dataclass
@@ -127,6 +134,13 @@ class Engine:
         self._ranks = None
         self.target = self.s.target = self._target_area()
         self.target_cells = self.target.reshape(B, -1).sum(axis=1)
+        spec = selector.fused_spec() if (options.fused and selector.mode == "goal") else None
+        self._fused = None
+        if spec is not None:
+            self._fused = GoalUpdate(spec["kind"], B, A, (H, W), spec.get("lambda", 0.0), self.R)
+            self._fused_set_order = spec["tie_order"] == "set"
+            self._rank = np.zeros((B, A, H, W), dtype=np.int32)
+            self._rank_region = None
 
     def _target_area(self) -> np.ndarray:
         """``(B, H, W)`` the interior cells a run must know to complete: the free cells reachable
@@ -282,7 +296,36 @@ class Engine:
             if lost.any() and not self.selector.region_union:
                 s.region[lost, i] = False
 
+    def _set_ranks(self) -> np.ndarray:
+        """``(B, A, H, W)`` every agent's set-order tie ranks of its region (recomputed only for
+        the regions that changed since the last call)."""
+        s = self.s
+        if self._rank_region is None:
+            changed = np.ones((self.B, self.A), dtype=bool)
+        else:
+            changed = (s.region != self._rank_region).reshape(self.B, self.A, -1).any(axis=2)
+        for b, a in np.argwhere(changed):
+            self._rank[b, a] = set_order_rank(s.region[b, a])
+        self._rank_region = s.region.copy()
+        return self._rank
+
+    def _fused_goal_update(self, active: np.ndarray, initial: bool) -> None:
+        """The goal update of a built-in selector in one kernel launch (see :class:`ModelOptions`)."""
+        s = self.s
+        t = time.perf_counter()
+        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
+        start_quirk = initial and self.options.start_reselect
+        self._fused(s.known, s.central, s.region, self.target, s.pos, s.goal, inr, active,
+                    self._set_ranks() if self._fused_set_order else None,
+                    distinct=bool(self.selector.distinct_goals),
+                    always=bool(self.selector.reselect_every_round or start_quirk),
+                    start_quirk=start_quirk, keep_central=self.selector.keep_goal_map == "central")
+        self._tick("selection", t)
+
     def _goal_update(self, active: np.ndarray, initial: bool = False) -> None:
+        if self._fused is not None:
+            self._fused_goal_update(active, initial)
+            return
         s = self.s
         B, A = self.B, self.A
         inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)

@@ -7,7 +7,7 @@ agent gives the whole matrix); ``P[i][j]`` counts the other group agents strictl
 import numpy as np
 
 from mazex.core import WALL, GoalSelector, hookimpl
-from mazex.core.api import TIE_ORDER_PARAM, first_by_order, with_fallback
+from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, first_by_order, with_fallback
 
 _INF = np.iinfo(np.int32).max
 
@@ -17,6 +17,9 @@ class CuBso(GoalSelector):
     summary = "region frontier with the fewest closer group agents, then the nearest"
     reselect_every_round = True
     params_spec = (TIE_ORDER_PARAM,)
+
+    def fused_spec(self):
+        return fused_if_unchanged(self, CuBso, "cu-bso")
 
     def select(self, ctx):
         b, a = ctx.group.shape

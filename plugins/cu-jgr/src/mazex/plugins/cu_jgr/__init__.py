@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import TIE_ORDER_PARAM, best_by_order, with_fallback
+from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, best_by_order, with_fallback
 
 
 class CuJgr(GoalSelector):
@@ -18,6 +18,9 @@ class CuJgr(GoalSelector):
               check_doc="at least 0"),
         TIE_ORDER_PARAM,
     )
+
+    def fused_spec(self):
+        return fused_if_unchanged(self, CuJgr, "cu-jgr", **{"lambda": self.params["lambda"]})
 
     def select(self, ctx):
         lam = self.params["lambda"]

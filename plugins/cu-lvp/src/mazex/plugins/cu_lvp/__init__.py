@@ -11,6 +11,7 @@ import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
 from mazex.core.api import (
+    fused_if_unchanged,
     TIE_ORDER_PARAM,
     best_by_order,
     manhattan_sum,
@@ -39,6 +40,9 @@ class CuLvp(GoalSelector):
     def __init__(self, **params):
         super().__init__(**params)
         self.distinct_goals = self.params["distinct_goals"]
+
+    def fused_spec(self):
+        return fused_if_unchanged(self, CuLvp, "cu-lvp", **{"lambda": self.params["lambda"]})
 
     def select(self, ctx):
         near = nearest_candidates(ctx)

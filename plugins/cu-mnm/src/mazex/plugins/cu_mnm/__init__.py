@@ -17,7 +17,7 @@ fixed order (Python's per-process string hashing), not down/up/right/left: ``pat
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import TIE_ORDER_PARAM, best_by_order, manhattan_sum, nearest_candidates, with_fallback
+from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, best_by_order, manhattan_sum, nearest_candidates, with_fallback
 
 
 class CuMnm(GoalSelector):
@@ -37,6 +37,9 @@ class CuMnm(GoalSelector):
         super().__init__(**params)
         self.keep_goal_map = self.params["keep_goal"]
         self.path_order = self.params["path_order"]
+
+    def fused_spec(self):
+        return fused_if_unchanged(self, CuMnm, "cu-mnm")
 
     def select(self, ctx):
         near = nearest_candidates(ctx)

@@ -11,7 +11,7 @@ which the reference stored as ``list(set(...))`` (``tie_order="set"``). Both are
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import TIE_ORDER_PARAM, first_by_order, nearest_candidates, with_fallback
+from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, first_by_order, nearest_candidates, with_fallback
 
 PATH_ORDERS = ("ulrd", "durl")
 
@@ -29,6 +29,9 @@ class NearestFrontier(GoalSelector):
     def __init__(self, **params):
         super().__init__(**params)
         self.path_order = self.params["path_order"]
+
+    def fused_spec(self):
+        return fused_if_unchanged(self, NearestFrontier, "nf")
 
     def select(self, ctx) -> np.ndarray:
         near = nearest_candidates(ctx)

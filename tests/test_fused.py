@@ -1,0 +1,92 @@
+"""The fused goal update (one kernel launch a round) gives exactly the numpy path's runs.
+
+``ModelOptions(fused=False)`` makes the engine call each selector's numpy ``select`` per agent slot
+(the reference path); the default runs :mod:`mazex.kernels.goals`. Whole runs must agree in every
+metric, the coverage curve included, for every built-in frontier selector and parameter setting.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
+from mazex.core.maps import load_map, run_map
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CASES = [
+    ("nf", {}),
+    ("nf", {"tie_order": "row-major", "path_order": "durl"}),
+    ("cu-mnm", {}),
+    ("cu-mnm", {"keep_goal": "own", "tie_order": "row-major"}),
+    ("cu-jgr", {}),
+    ("cu-jgr", {"lambda": "0.1", "tie_order": "row-major"}),
+    ("cu-lvp", {}),
+    ("cu-lvp", {"distinct_goals": "false", "lambda": "1.5"}),
+    ("cu-lvp", {"tie_order": "row-major", "lambda": "0"}),
+    ("cu-bso", {}),
+    ("cu-bso", {"tie_order": "row-major"}),
+]
+
+
+def _strip(rows):
+    return [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()
+             if "seconds" not in k and k != "exploration_time"} for r in rows]
+
+
+def _pair(config, seeds, runner=run_batch, **kwargs):
+    fused = runner(config, seeds, **kwargs)
+    plain = runner(ExperimentConfig(**{**config.__dict__,
+                                       "options": ModelOptions(**{**config.options.__dict__, "fused": False})}),
+                   seeds, **kwargs)
+    return _strip(fused), _strip(plain)
+
+
+@pytest.mark.parametrize("selector,params", CASES, ids=[f"{s}-{'-'.join(p.values()) or 'default'}" for s, p in CASES])
+def test_fused_runs_equal_numpy_runs(selector, params):
+    for agents, prob in ((1, 0.85), (3, 0.15), (6, 0.85), (5, 0.15)):
+        config = ExperimentConfig(selector=selector, agents=agents, size=15, obstacle_prob=prob,
+                                  selector_params=params)
+        fused, plain = _pair(config, [3, 11, 12])
+        assert fused == plain, (selector, params, agents, prob)
+
+
+def test_fused_on_a_real_map_with_a_start_quirk_off():
+    spec = load_map(str(ROOT / "examples" / "maps" / "warehouse.map"))
+    for selector in ("cu-lvp", "cu-bso", "cu-mnm"):
+        config = ExperimentConfig(selector=selector, agents=4, options=ModelOptions(start_reselect=False))
+        fused, plain = _pair(config, [0, 1], runner=lambda c, s: run_map(c, spec, s))
+        assert fused == plain, selector
+
+
+def test_a_subclass_with_its_own_scoring_is_not_fused(registry):
+    from mazex.core.api import fused_if_unchanged
+
+    lvp_cls = type(registry.create("selector", "cu-lvp"))
+
+    class Mine(lvp_cls):
+        def select(self, ctx):
+            return super().select(ctx)
+
+    assert lvp_cls().fused_spec() == {"kind": "cu-lvp", "tie_order": "set", "lambda": 0.2}
+    assert Mine().fused_spec() is None
+    assert fused_if_unchanged(Mine(), lvp_cls, "cu-lvp") is None
+
+
+def test_engine_uses_the_fused_path_only_when_asked(registry):
+    from mazex.core.engine import Engine
+
+    truth = np.ones((1, 7, 7), dtype=np.int8)
+    truth[0, 1:6, 1:6] = 0
+    starts = np.array([[[1, 1], [5, 5]]], dtype=np.int32)
+    parts = (registry.create("partitioner", "voronoi"), registry.create("comm", "broadcast"))
+    fused = Engine(truth, starts, registry.create("selector", "cu-lvp"), *parts)
+    assert fused._fused is not None
+    plain = Engine(truth, starts, registry.create("selector", "cu-lvp"), *parts, ModelOptions(fused=False))
+    assert plain._fused is None
+    hedac = Engine(truth, starts, registry.create("selector", "hedac"), *parts)
+    assert hedac._fused is None
+    a, b = fused.run(), plain.run()
+    assert np.array_equal(a.goal, b.goal) and np.array_equal(a.known, b.known)
+    assert a.rounds.tolist() == b.rounds.tolist()
