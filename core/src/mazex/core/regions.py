@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mazex.kernels import region_merge
+
 
 def voronoi_owner(interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """``(B, H, W)`` owner of each interior cell: the Manhattan-nearest start, lowest index on ties;
@@ -20,26 +22,15 @@ def voronoi_owner(interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
 def merge_groups(region: np.ndarray, in_range: np.ndarray, active: np.ndarray) -> None:
     """Region merging: per agent ``i`` in order, its group starts with ``i`` and adds, in index
     order, every agent in range of ``i`` that is also in range of every member added so far; all
-    members then hold the union of the group's regions. In place on ``region`` ``(B, A, H, W)``."""
-    b, a = region.shape[:2]
-    if a < 2:
+    members then hold the union of the group's regions. In place on ``region`` ``(B, A, H, W)``.
+
+    One kernel launch for the whole batch (:func:`mazex.kernels.region_merge`)."""
+    if region.dtype == np.bool_ and region.flags.c_contiguous:
+        region_merge(region, in_range, active)
         return
-    for i in range(a):
-        g = np.zeros((b, a), dtype=bool)
-        g[:, i] = True
-        for k in range(a):
-            if k == i:
-                continue
-            ok = (in_range[:, :, k] | ~g).all(axis=1) & in_range[:, i, k]
-            g[:, k] |= ok
-        g &= active[:, None]
-        multi = g.sum(axis=1) > 1
-        if not multi.any():
-            continue
-        sel = np.nonzero(multi)[0]
-        gm = g[sel][:, :, None, None]
-        union = (region[sel] & gm).any(axis=1)
-        region[sel] = np.where(gm, union[:, None], region[sel])
+    work = np.ascontiguousarray(region, dtype=bool)
+    region_merge(work, in_range, active)
+    region[...] = work
 
 
 def label_map(region: np.ndarray, owner: np.ndarray) -> np.ndarray:

@@ -357,35 +357,95 @@ def _build():
             if v == -1:
                 known[ka + i] = known[kb + i]
 
+    # Cell bitsets (broadcast_k, region_merge_k): u64 words, bit j of word k of an agent's set
+    # standing for cell 64 k + j of its map; ``nw`` = ceil(H W / 64) words per agent.
+    u64 = ti.types.ndarray(dtype=ti.u64, ndim=1)
+    AU64 = (np.dtype(np.uint64), 1)
+
+    @ti.func
+    def _low_bit(x):
+        # the lowest set bit of a non-zero u64 word, and its index
+        low = x & (~x + ti.u64(1))
+        return low, ti.cast(ti.math.popcnt(low - ti.u64(1)), ti.i32)
+
+    @ti.func
+    def _mark_agent(known: ti.template(), unk: ti.template(), ka, ua, cell):
+        # cell becomes an agent mark (2) in the map at ka, and leaves its unknown set at ua
+        known[ka + cell] = ti.cast(2, ti.i8)
+        unk[ua + (cell >> 6)] &= ~(ti.u64(1) << ti.cast(cell & 63, ti.u64))
+
+    @ti.func
+    def _window(bits: ti.template(), fb, g):
+        # bits g .. g + 63 of the flat bitset at word fb (which has a spare word at its end)
+        q = fb + (g >> 6)
+        r = g & 63
+        x = bits[q] >> ti.cast(r, ti.u64)
+        if r != 0:
+            x |= bits[q + 1] << ti.cast(64 - r, ti.u64)
+        return x
+
     @ti.kernel
     def broadcast_k(known: i8, pos: i32, active: i8, rng: ti.i32, pairs: i32, n_agents: ti.i32,
-                    h: ti.i32, w: ti.i32):
+                    h: ti.i32, w: ti.i32, bits: u64, n_flat: ti.i32):
+        # Exactly the reference's pair loop, with every map's unknown cells mirrored in a bitset
+        # (``nw`` words per agent, kept equal to the map at every step): the cells a pair (a, b)
+        # copies are the words ``unk_a & ~unk_b`` (a does not know, b does), so a pair costs nw
+        # word operations plus the cells it really copies; the others would copy -1 onto -1.
+        # ``bits``: words 0 .. n_flat - 1 flag the -1 cells of the whole flat ``known`` on entry
+        # (bit g: byte g), the next n_flat its 2 cells (both made by numpy, which scans the maps
+        # many times faster than a scalar loop), then the agents' unknown sets.
         n_runs = active.shape[0]
         hw = h * w
+        nw = (hw + 63) >> 6
         ti.loop_config(serialize=serial)
         for n in range(n_runs):
             pairs[n] = 0
             if active[n] != 0:
                 nb = n * n_agents * hw
                 pb = n * n_agents * 2
-                for i in range(nb, nb + n_agents * hw):
-                    if known[i] == 2:
-                        known[i] = ti.cast(0, ti.i8)
+                ub = 2 * n_flat + n * n_agents * nw
+                # per agent (maps are independent): forget agent marks (2 -> 0, which leaves the
+                # unknown cells as they are), take its unknown set, then mark its own cell
                 for a in range(n_agents):
-                    known[nb + a * hw + pos[pb + 2 * a] * w + pos[pb + 2 * a + 1]] = ti.cast(2, ti.i8)
+                    ka = nb + a * hw
+                    ua = ub + a * nw
+                    for k in range(nw):
+                        c0 = k * 64
+                        keep = ~ti.u64(0)
+                        if hw - c0 < 64:
+                            keep = (ti.u64(1) << ti.cast(hw - c0, ti.u64)) - ti.u64(1)
+                        bits[ua + k] = _window(bits, 0, ka + c0) & keep
+                        twos = _window(bits, n_flat, ka + c0) & keep
+                        while twos != 0:
+                            low, j = _low_bit(twos)
+                            twos ^= low
+                            known[ka + c0 + j] = ti.cast(0, ti.i8)
+                    _mark_agent(known, bits, ka, ua, pos[pb + 2 * a] * w + pos[pb + 2 * a + 1])
                 count = 0
                 for a in range(n_agents):
                     ar = pos[pb + 2 * a]
                     ac = pos[pb + 2 * a + 1]
                     ka = nb + a * hw
+                    ua = ub + a * nw
                     for b in range(n_agents):
                         if a != b:
                             br = pos[pb + 2 * b]
                             bc = pos[pb + 2 * b + 1]
                             if ti.abs(ar - br) + ti.abs(ac - bc) <= rng:
-                                _fill_unknown(known, ka, nb + b * hw, hw)
-                                known[ka + ar * w + ac] = ti.cast(2, ti.i8)
-                                known[ka + br * w + bc] = ti.cast(2, ti.i8)
+                                kb = nb + b * hw
+                                u_b = ub + b * nw
+                                for k in range(nw):
+                                    gain = bits[ua + k] & ~bits[u_b + k]
+                                    if gain != 0:
+                                        bits[ua + k] ^= gain
+                                        while gain != 0:
+                                            low, j = _low_bit(gain)
+                                            gain ^= low
+                                            known[ka + k * 64 + j] = known[kb + k * 64 + j]
+                                # mark both cells (a's own is 2 already: fills only change
+                                # unknown cells), keeping the unknown set in step
+                                _mark_agent(known, bits, ka, ua, ar * w + ac)
+                                _mark_agent(known, bits, ka, ua, br * w + bc)
                                 count += 1
                 pairs[n] = count
 
@@ -558,12 +618,66 @@ def _build():
                     nxt[2 * n] = fr
                     nxt[2 * n + 1] = fc
 
+    @ti.kernel
+    def region_merge_k(region: i8, in_range: i8, active: i8, n_agents: ti.i32, hw: ti.i32,
+                       bits: u64, n_flat: ti.i32, group: i32):
+        # ``bits``: words 0 .. n_flat - 1 hold the whole flat ``region`` as a bitset (made by
+        # numpy), then every agent's region as ``nw`` words, kept equal to its region; a union
+        # only adds cells, so a member's region is written only where the union gains a cell.
+        # ``group`` lists the members of the current group, per run.
+        n_runs = active.shape[0]
+        nw = (hw + 63) >> 6
+        ti.loop_config(serialize=serial)
+        for n in range(n_runs):
+            if active[n] != 0:
+                rb = n * n_agents * hw
+                ib = n * n_agents * n_agents
+                ub = n_flat + n * n_agents * nw
+                gb = n * n_agents
+                for a in range(n_agents):
+                    for k in range(nw):
+                        c0 = k * 64
+                        keep = ~ti.u64(0)
+                        if hw - c0 < 64:
+                            keep = (ti.u64(1) << ti.cast(hw - c0, ti.u64)) - ti.u64(1)
+                        bits[ub + a * nw + k] = _window(bits, 0, rb + a * hw + c0) & keep
+                for i in range(n_agents):
+                    # the group of i: i, then in index order every agent in range of every
+                    # member so far (i included)
+                    group[gb] = i
+                    m = 1
+                    for k in range(n_agents):
+                        if k != i:
+                            ok = 1
+                            for t in range(m):
+                                if in_range[ib + group[gb + t] * n_agents + k] == 0:
+                                    ok = 0
+                                    break
+                            if ok != 0:
+                                group[gb + m] = k
+                                m += 1
+                    if m > 1:
+                        for k in range(nw):
+                            u = ti.u64(0)
+                            for t in range(m):
+                                u |= bits[ub + group[gb + t] * nw + k]
+                            for t in range(m):
+                                j = group[gb + t]
+                                new = u & ~bits[ub + j * nw + k]
+                                if new != 0:
+                                    bits[ub + j * nw + k] = u
+                                    while new != 0:
+                                        low, c = _low_bit(new)
+                                        new ^= low
+                                        region[rb + j * hw + k * 64 + c] = ti.cast(1, ti.i8)
+
     _K.update(
         bfs=_Launcher(bfs_k, (A8, A32, A32, A32, int, int)),
         trace_sums=_Launcher(trace_sums_k, (A32, A32, A32, A64, A32, A32, int, int, int)),
         trace_path=_Launcher(trace_path_k, (A32, A32, A8, A32, A32, int, int)),
         heat=_Launcher(heat_k, (A8, AF, float, int, A8, AF, AF, int, int, A32, A32)),
-        broadcast=_Launcher(broadcast_k, (A8, A32, A8, int, A32, int, int, int)),
+        broadcast=_Launcher(broadcast_k, (A8, A32, A8, int, A32, int, int, int, AU64, int)),
+        region_merge=_Launcher(region_merge_k, (A8, A8, A8, int, int, AU64, int, A32)),
         unex=_Launcher(unex_k, (A8, int, A32, int, int)),
         sense=_Launcher(sense_k, (A8, A8, A32, int, int, A8, int, int, int)),
         group_merge=_Launcher(group_merge_k, (A8, A8, A32, int, int, int, int)),
@@ -717,11 +831,47 @@ def broadcast_exchange(known: np.ndarray, pos: np.ndarray, comm_range: int, acti
     n = known.shape[0]
     pairs = np.zeros(n, dtype=np.int32)
     act = np.ones(n, dtype=np.int8) if active is None else _c(active, np.int8)
-    if n:
+    if known.size:  # no agents (or no cells): nothing to exchange
         a, h, w = known.shape[1:]
-        k["broadcast"](known.reshape(-1), _c(pos, np.int32).reshape(n * a * 2), act.reshape(n),
-                       int(comm_range), pairs, a, h, w)
+        flat = known.reshape(-1)
+        n_flat = flat.size // 64 + 2  # words of a flat bitset, the spare word included
+        bits = _flat_bits((flat == -1, flat == 2), n_flat, n * a * ((h * w + 63) // 64))
+        k["broadcast"](flat, _c(pos, np.int32).reshape(n * a * 2), act.reshape(n), int(comm_range),
+                       pairs, a, h, w, bits, n_flat)
     return pairs
+
+
+def _flat_bits(masks, n_flat: int, extra: int) -> np.ndarray:
+    """One uint64 array holding each flat bool mask in turn as a bitset of ``n_flat`` words (bit
+    ``g & 63`` of word ``g >> 6``: element ``g``; the last word, at least, spare and zero, for
+    ``_window`` in the kernels), then ``extra`` words of scratch."""
+    out = np.zeros((len(masks) * n_flat + extra) * 8, dtype=np.uint8)
+    for i, m in enumerate(masks):
+        packed = np.packbits(m, bitorder="little")
+        out[i * n_flat * 8:i * n_flat * 8 + packed.size] = packed
+    return out.view("<u8").astype(np.uint64, copy=False)  # no copy on a little-endian machine
+
+
+def region_merge(region: np.ndarray, in_range: np.ndarray, active: np.ndarray) -> None:
+    """Region merging (SPEC section 6), in place on ``region`` ``(N, A, H, W)`` bool.
+
+    In every active run, per agent ``i`` in order: its group starts with ``i`` and adds, in index
+    order, every agent in range of ``i`` that is also in range of every member added so far
+    (``in_range[n, j, k]``: ``j`` reaches ``k``); every member then holds the union of the group's
+    regions (as they are at that point).
+    """
+    k = _build()
+    if region.dtype != np.bool_ or not region.flags.c_contiguous:
+        raise TypeError("region must be a C-contiguous bool array (it is updated in place)")
+    n, a = region.shape[:2]
+    if region.size and a > 1:
+        hw = region[0, 0].size
+        flat = region.reshape(-1)
+        n_flat = flat.size // 64 + 2
+        bits = _flat_bits((flat,), n_flat, n * a * ((hw + 63) // 64))
+        inr = _c(np.asarray(in_range, dtype=bool), np.int8).reshape(n * a * a)
+        k["region_merge"](flat.view(np.int8), inr, _c(active, np.int8).reshape(n), a, hw, bits,
+                          n_flat, np.empty(n * a, dtype=np.int32))
 
 
 def unex(known: np.ndarray, view_range: int) -> np.ndarray:

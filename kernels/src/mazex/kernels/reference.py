@@ -208,3 +208,21 @@ def plan_ref(known, steps_off, pos, goal, agent, limit, active, order=NEIGHBOURS
         if len(path) > 1:
             nxt[i] = path[-2]
     return nxt
+
+
+def region_merge_ref(region, in_range, active):
+    n, a = region.shape[:2]
+    for i in range(n):
+        if not active[i]:
+            continue
+        for agent in range(a):
+            group = [agent]
+            for k in range(a):
+                if k != agent and all(in_range[i, j, k] for j in group):
+                    group.append(k)
+            if len(group) > 1:
+                union = np.zeros(region.shape[2:], dtype=bool)
+                for j in group:
+                    union |= region[i, j]
+                for j in group:
+                    region[i, j] = union
