@@ -97,11 +97,19 @@ def test_console_script_stdout_is_pure_json():
 
 
 def test_profile_reports_every_phase_for_a_batch():
-    r = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--batch", "3", "--json")
+    r = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--batch", "3", "--json",
+               "--no-fused")
     assert r.exit_code == 0, r.output
     prof = json.loads(r.stdout)["profile"]
     assert prof["runs"] == 3
     assert {"sensing", "communication", "regions", "distance fields", "selection", "planning"} <= set(prof["seconds"])
+    r = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--batch", "3")
+    assert r.exit_code == 0, r.output
+    assert "selection includes the group maps and distance fields" in r.stdout
+    fused = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--json")
+    plain = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--json", "--no-fused")
+    strip = lambda out: {k: v for k, v in json.loads(out).items() if k not in ("compute_seconds", "exploration_time")}  # noqa: E731
+    assert strip(fused.stdout) == strip(plain.stdout)
     r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile")
     assert r.exit_code == 0 and "heat field" in r.stdout
     assert invoke("run", "--batch", "2").exit_code == 2

@@ -88,6 +88,12 @@ def test_a_plugin_that_raises_is_a_plugin_error(registry):
 
 def test_profile_phases_are_reported():
     prof = {}
-    run_batch(ExperimentConfig(selector="nf", size=15), [0, 1], profile=prof)
-    assert {"sensing", "communication", "regions", "distance fields", "selection"} <= set(prof)
+    run_batch(ExperimentConfig(selector="nf", size=15, options=ModelOptions(fused=False)), [0, 1],
+              profile=prof)
+    assert {"sensing", "communication", "regions", "group maps", "distance fields", "selection"} <= set(prof)
     assert all(v >= 0 for v in prof.values())
+    # the fused goal update is one phase: selection (its group maps and distance fields inside)
+    fused = {}
+    run_batch(ExperimentConfig(selector="nf", size=15), [0, 1], profile=fused)
+    assert {"sensing", "communication", "regions", "selection"} <= set(fused)
+    assert "distance fields" not in fused and "group maps" not in fused

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+import time
 from typing import Annotated, Optional
 
 import typer
@@ -76,6 +77,16 @@ def parse_params(items: list[str] | None) -> dict[str, str]:
     return out
 
 
+def warm_up(config: ExperimentConfig) -> float:
+    """Run the configuration once on a tiny maze so that a profile leaves out kernel compilation
+    (or loading from Taichi's cache); returns the seconds it took."""
+    t0 = time.perf_counter()
+    tiny = ExperimentConfig(**{**config.__dict__, "size": 7, "agents": min(config.agents, 2),
+                               "obstacle_prob": 0.5})
+    run_batch(tiny, [0])
+    return time.perf_counter() - t0
+
+
 def profile_table(phases: dict, runs: int) -> dict:
     """Seconds per phase for the batch, and the batch size: what ``--profile`` reports."""
     return {"runs": runs, "seconds": {k: round(v, 6) for k, v in sorted(phases.items())}}
@@ -130,6 +141,9 @@ def run(
     animate: Annotated[Optional[str], typer.Option(help="also write an animated GIF of the run")] = None,
     profile: Annotated[bool, typer.Option(help="also report the seconds spent in each phase")] = False,
     batch: Annotated[int, typer.Option(help="run seeds seed..seed+N-1 as one batch (with --profile)")] = 1,
+    fused: Annotated[bool, typer.Option(
+        help="built-in selectors: the whole goal update as one kernel launch a round (same results "
+             "as --no-fused, their numpy select per agent)")] = True,
 ) -> None:
     """Run one exploration and print its metrics."""
     if batch < 1:
@@ -153,7 +167,7 @@ def run(
         size=size, obstacle_prob=obstacle_prob, selector_params=parse_params(param),
         options=ModelOptions(view_range=view_range,
                              revisit_limit=None if revisit_limit < 0 else revisit_limit,
-                             round_cap=round_cap or None),
+                             round_cap=round_cap or None, fused=fused),
     )
     factory, spec = None, None
     if map_path is not None:
@@ -167,6 +181,7 @@ def run(
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
     frames = None
     phases: dict | None = {} if profile else None
+    warm_seconds = warm_up(config) if profile else 0.0
     if animate is not None:
         from mazex.core.animate import run_animated
 
@@ -189,7 +204,11 @@ def run(
         if profile and phases is not None:
             total = sum(phases.values())
             typer.echo(f"profile ({len(rows)} run{'s' if len(rows) > 1 else ''} in one batch, "
-                       f"{total:.3f} s in phases):")
+                       f"{total:.3f} s in phases; kernels compiled or loaded beforehand in "
+                       f"{warm_seconds:.1f} s):")
+            if "group maps" not in phases and "selection" in phases:
+                typer.echo("  (fused goal update: selection includes the group maps and distance "
+                           "fields; --no-fused times them apart)")
             for name, sec in sorted(phases.items(), key=lambda kv: -kv[1]):
                 typer.echo(f"  {name:<16} {sec:9.4f} s  {100 * sec / max(total, 1e-12):5.1f}%")
 

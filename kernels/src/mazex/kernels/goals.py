@@ -78,35 +78,101 @@ def _build():
                 tail += ok
 
     @ti.func
-    def _unex_field(known: ti.template(), ka, out: ti.template(), ob, view_range, h, w):
-        # unknown cells on the 8 rays of each cell (mazex.kernels.unex, one grid)
-        for r in range(h):
-            for c in range(w):
-                count = 0
-                for d in ti.static(range(8)):
-                    dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
-                    dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
-                    alive = 1
-                    for k in range(1, view_range + 1):
-                        rr = r + k * dr
-                        cc = c + k * dc
-                        if alive == 1 and 0 <= rr < h and 0 <= cc < w:
-                            v = known[ka + rr * w + cc]
-                            if v == -1:
-                                count += 1
-                            if v == 1 or v == 2:
-                                alive = 0
-                        else:
-                            alive = 0
-                out[ob + r * w + c] = count
+    def _is_cand(known: ti.template(), ks, region: ti.template(), rs, target: ti.template(),
+                 taken: ti.template(), db, x, use):
+        # a goal candidate: unknown on the slot's map, in its region and the target area, and
+        # not taken under the distinct-goals rule (reachability is the caller's)
+        return known[ks + x] == -1 and region[rs + x] != 0 and target[db + x] != 0 and \
+            not (use != 0 and taken[db + x] != 0)
 
     @ti.func
-    def _trace_sum(dist: ti.template(), db, values: ti.template(), vb, r0, c0, h, w):
-        # sum of values over the shortest path traced back from (r0, c0), both ends, stepping to
-        # the first nearer neighbour in the order down, up, right, left
+    def _bfs_cand(known: ti.template(), ka, dist: ti.template(), db, queue: ti.template(), qb, sr,
+                  sc, h, w, region: ti.template(), rs, target: ti.template(), taken: ti.template(),
+                  use, stop_at_nearest):
+        # BFS on the planning map (walls and agent marks block) from (sr, sc), noting the nearest
+        # candidate's distance and the largest candidate path length + 1. With stop_at_nearest
+        # it stops before expanding the nearest candidates' level: every cell of that level has
+        # been found by then, and every cell nearer is final, so the nearest candidates and the
+        # traced-back paths to them are those of the full BFS (no cell beyond that level has been
+        # found). Returns (dmin, max_len, tail); the found cells are queue[qb : qb + tail].
+        hw = h * w
+        for x in range(hw):
+            dist[db + x] = -1
+        dist[db + sr * w + sc] = 0
+        queue[qb] = sr * w + sc
+        dmin = big
+        max_len = 0
+        if _is_cand(known, ka, region, rs, target, taken, db, sr * w + sc, use):
+            dmin = 0
+            max_len = 1
+        head = 0
+        tail = 1
+        while head < tail:
+            cell = queue[qb + head]
+            if stop_at_nearest and dist[db + cell] >= dmin:
+                break
+            head += 1
+            r = ti.raw_div(cell, w)
+            c = cell - r * w
+            d1 = dist[db + cell] + 1
+            for k in ti.static(range(4)):
+                inb = 0
+                if ti.static(k == 0):
+                    inb = ti.cast(r + 1 < h, ti.i32)
+                elif ti.static(k == 1):
+                    inb = ti.cast(r > 0, ti.i32)
+                elif ti.static(k == 2):
+                    inb = ti.cast(c + 1 < w, ti.i32)
+                else:
+                    inb = ti.cast(c > 0, ti.i32)
+                jc = ti.select(inb, cell + ti.static((1, -1, 0, 0)[k]) * w + ti.static((0, 0, 1, -1)[k]), cell)
+                v = known[ka + jc]
+                if inb != 0 and dist[db + jc] < 0 and v != 1 and v != 2:
+                    dist[db + jc] = d1
+                    queue[qb + tail] = jc
+                    tail += 1
+                    if _is_cand(known, ka, region, rs, target, taken, db, jc, use):
+                        dmin = ti.min(dmin, d1)
+                        max_len = ti.max(max_len, d1 + 1)
+        return dmin, max_len, tail
+
+    @ti.func
+    def _unex_get(known: ti.template(), ka, unex: ti.template(), ustamp: ti.template(), db, x,
+                  stamp, view_range, h, w):
+        # Unex at cell x of the map known[ka:] (unknown cells on its 8 sensor rays, a ray ending
+        # at a wall, an agent mark or the edge; mazex.kernels.unex), cached for this pass: the
+        # map does not change within a pass, and ustamp marks the entries computed in it
+        if ustamp[db + x] != stamp:
+            r = ti.raw_div(x, w)
+            c = x - r * w
+            count = 0
+            for d in ti.static(range(8)):
+                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+                alive = 1
+                for k in range(1, view_range + 1):
+                    rr = r + k * dr
+                    cc = c + k * dc
+                    if alive == 1 and 0 <= rr < h and 0 <= cc < w:
+                        v = known[ka + rr * w + cc]
+                        if v == -1:
+                            count += 1
+                        if v == 1 or v == 2:
+                            alive = 0
+                    else:
+                        alive = 0
+            unex[db + x] = count
+            ustamp[db + x] = stamp
+        return unex[db + x]
+
+    @ti.func
+    def _trace_unex(known: ti.template(), ka, dist: ti.template(), db, unex: ti.template(),
+                    ustamp: ti.template(), stamp, r0, c0, view_range, h, w):
+        # sum of Unex over the shortest path traced back from (r0, c0), both ends, stepping to
+        # the first nearer neighbour in the order down, up, right, left (mazex.kernels.trace_sums)
         r = r0
         c = c0
-        total = ti.cast(values[vb + r * w + c], ti.i64)
+        total = ti.cast(_unex_get(known, ka, unex, ustamp, db, r * w + c, stamp, view_range, h, w), ti.i64)
         while dist[db + r * w + c] > 0:
             d = dist[db + r * w + c]
             nr = -1
@@ -120,7 +186,7 @@ def _build():
                         nc = cc
             r = nr
             c = nc
-            total += ti.cast(values[vb + r * w + c], ti.i64)
+            total += ti.cast(_unex_get(known, ka, unex, ustamp, db, r * w + c, stamp, view_range, h, w), ti.i64)
         return total
 
     @ti.func
@@ -140,7 +206,8 @@ def _build():
                       inr: i8, active: i8, rank: i32, use_rank: ti.i32, kind: ti.i32,
                       lam: ti.f64, pi_r2: ti.f64, view_range: ti.i32, distinct: ti.i32,
                       always: ti.i32, start_quirk: ti.i32, keep_central: ti.i32,
-                      dist: i32, queue: i32, taken: i8, unex: i32, cost: i32, pcount: i32,
+                      dist: i32, queue: i32, taken: i8, unex: i32, ustamp: i32, passno: i32,
+                      cost: i32, pcount: i32,
                       sortbuf: i32, ujgr: i64, memb: i32, served: i32, goal_known: i32, n_agents: ti.i32, h: ti.i32,
                       w: ti.i32):
         n_runs = active.shape[0]
@@ -209,7 +276,8 @@ def _build():
                                 goal_known[mb + k] = ti.cast(central[db + g] != -1, ti.i32)
                             else:
                                 goal_known[mb + k] = ti.cast(known[nb + k * hw + g] != -1, ti.i32)
-                    unex_ready = 0
+                    passno[n] += 1  # a new map: Unex entries of earlier passes are stale
+                    stamp = passno[n]
                     cost_ready = 0
                     for s in range(n_agents + 1):
                         slot = i
@@ -283,34 +351,25 @@ def _build():
                                             best_rank = rk
                                             best_cell = x
                             else:
-                                _bfs(known, ks, dist, db, queue, qb, sr, sc, h, w, True)
-                                # candidates: unknown cells of the region and the target area,
-                                # reachable, not taken
-                                dmin = big
-                                max_len = 0
-                                for x in range(hw):
-                                    d = dist[db + x]
-                                    if d >= 0 and known[ks + x] == -1 and region[rs + x] != 0 \
-                                            and target[db + x] != 0 and not (use != 0 and taken[db + x] != 0):
-                                        dmin = ti.min(dmin, d)
-                                        max_len = ti.max(max_len, d + 1)
+                                # the BFS on the planning map; for the nearest-candidate kinds it
+                                # stops once the nearest candidates' level is complete
+                                dmin, max_len, tail = _bfs_cand(
+                                    known, ks, dist, db, queue, qb, sr, sc, h, w, region, rs, target,
+                                    taken, use, kind != 2)
                                 if kind == 2:
                                     # cu-jgr: Unex/(pi R^2) - lambda * L / max L over all
                                     # candidates; only a score above -1 wins
-                                    if unex_ready == 0:
-                                        _unex_field(known, ks, unex, db, view_range, h, w)
-                                        unex_ready = 1
                                     top_len = ti.cast(max_len, ti.f64)
                                     if max_len == 0:
                                         top_len = 1.0
                                     best_s = -math.inf
                                     best_rank = big
-                                    for x in range(hw):
-                                        d = dist[db + x]
-                                        if d >= 0 and known[ks + x] == -1 and region[rs + x] != 0 \
-                                                and target[db + x] != 0 and not (use != 0 and taken[db + x] != 0):
-                                            gain = ti.cast(unex[db + x], ti.f64) / pi_r2
-                                            score = gain - lam * ti.cast(d + 1, ti.f64) / top_len
+                                    for q in range(tail):
+                                        x = queue[qb + q]
+                                        if _is_cand(known, ks, region, rs, target, taken, db, x, use):
+                                            u = _unex_get(known, ks, unex, ustamp, db, x, stamp, view_range, h, w)
+                                            gain = ti.cast(u, ti.f64) / pi_r2
+                                            score = gain - lam * ti.cast(dist[db + x] + 1, ti.f64) / top_len
                                             if score > -1.0:
                                                 rk = x
                                                 if use_rank != 0:
@@ -320,15 +379,13 @@ def _build():
                                                     best_rank = rk
                                                     best_cell = x
                                 else:
-                                    # the nearest candidates; count them and the tops of the
-                                    # utilities cu-mnm and cu-lvp need
+                                    # the nearest candidates (the queue's last level): count them,
+                                    # then the tops of the utilities cu-mnm and cu-lvp need
                                     n_near = 0
-                                    top_mnm = ti.cast(0, ti.i64)
-                                    top_jgr = ti.cast(0, ti.i64)
                                     first_rank = big
-                                    for x in range(hw):
-                                        if dist[db + x] == dmin and known[ks + x] == -1 and region[rs + x] != 0 \
-                                                and target[db + x] != 0 and not (use != 0 and taken[db + x] != 0):
+                                    for q in range(tail):
+                                        x = queue[qb + q]
+                                        if dist[db + x] == dmin and _is_cand(known, ks, region, rs, target, taken, db, x, use):
                                             n_near += 1
                                             rk = x
                                             if use_rank != 0:
@@ -337,22 +394,22 @@ def _build():
                                                 first_rank = rk
                                                 best_cell = x
                                     if kind == 1 or (kind == 3 and n_near > 1):
-                                        if kind == 3 and unex_ready == 0:
-                                            _unex_field(known, ks, unex, db, view_range, h, w)
-                                            unex_ready = 1
                                         # cu-mnm: weights of the other group agents; cu-lvp: the
                                         # whole group list (the agent twice)
                                         skip = -1
                                         if kind == 1:
                                             skip = slot
-                                        for x in range(hw):
-                                            if dist[db + x] == dmin and known[ks + x] == -1 and region[rs + x] != 0 \
-                                                    and target[db + x] != 0 and not (use != 0 and taken[db + x] != 0):
+                                        top_mnm = ti.cast(0, ti.i64)
+                                        top_jgr = ti.cast(0, ti.i64)
+                                        for q in range(tail):
+                                            x = queue[qb + q]
+                                            if dist[db + x] == dmin and _is_cand(known, ks, region, rs, target, taken, db, x, use):
                                                 r = ti.raw_div(x, w)
                                                 c = x - r * w
                                                 top_mnm = ti.max(top_mnm, _manhattan(pos, mb, memb, skip, r, c, n_agents))
                                                 if kind == 3:
-                                                    u = _trace_sum(dist, db, unex, db, r, c, h, w)
+                                                    u = _trace_unex(known, ks, dist, db, unex, ustamp, stamp, r, c,
+                                                                    view_range, h, w)
                                                     ujgr[db + x] = u
                                                     top_jgr = ti.max(top_jgr, u)
                                         t_mnm = ti.cast(top_mnm, ti.f64)
@@ -363,9 +420,9 @@ def _build():
                                             t_jgr = 1.0
                                         best_s = -math.inf
                                         best_rank = big
-                                        for x in range(hw):
-                                            if dist[db + x] == dmin and known[ks + x] == -1 and region[rs + x] != 0 \
-                                                    and target[db + x] != 0 and not (use != 0 and taken[db + x] != 0):
+                                        for q in range(tail):
+                                            x = queue[qb + q]
+                                            if dist[db + x] == dmin and _is_cand(known, ks, region, rs, target, taken, db, x, use):
                                                 r = ti.raw_div(x, w)
                                                 c = x - r * w
                                                 m = _manhattan(pos, mb, memb, skip, r, c, n_agents)
@@ -402,7 +459,7 @@ def _build():
     A64 = (np.dtype(np.int64), 1)
     _K["goal_update"] = _Launcher(goal_update_k, (
         A8, A8, A8, A8, A32, A32, A8, A8, A32, int, int, float, float, int, int, int, int, int,
-        A32, A32, A8, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
+        A32, A32, A8, A32, A32, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
     return _K
 
 
@@ -432,6 +489,9 @@ class GoalUpdate:
         self.queue = np.empty(b * (hw + 1), dtype=np.int32)
         self.taken = np.zeros(b * hw, dtype=np.int8)
         self.unex = np.empty(b * hw, dtype=np.int32)
+        # Unex cache stamps: an entry is valid in the pass whose number it holds (kept across calls)
+        self.ustamp = np.full(b * hw, -1, dtype=np.int32)
+        self.passno = np.zeros(b, dtype=np.int32)
         self.cost = np.empty(b * a * hw if kind == "cu-bso" else 1, dtype=np.int32)
         self.pcount = np.empty(b * a * hw if kind == "cu-bso" else 1, dtype=np.int32)
         self.sortbuf = np.empty(b * a, dtype=np.int32)
@@ -459,6 +519,6 @@ class GoalUpdate:
             flat(pos, np.int32), goal.reshape(-1), flat(in_range, np.int8), flat(active, np.int8),
             rk, int(rank is not None), self.kind, self.lam, self.pi_r2, self.view_range,
             int(distinct), int(always), int(start_quirk), int(keep_central),
-            self.dist, self.queue, self.taken, self.unex, self.cost, self.pcount, self.sortbuf,
+            self.dist, self.queue, self.taken, self.unex, self.ustamp, self.passno, self.cost, self.pcount, self.sortbuf,
             self.ujgr, self.memb,
             self.served, self.goal_known, a, h, w)
