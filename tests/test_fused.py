@@ -90,3 +90,30 @@ def test_engine_uses_the_fused_path_only_when_asked(registry):
     a, b = fused.run(), plain.run()
     assert np.array_equal(a.goal, b.goal) and np.array_equal(a.known, b.known)
     assert a.rounds.tolist() == b.rounds.tolist()
+
+
+def test_fused_steps_need_the_builtin_broadcast_and_no_step_hook(registry):
+    from mazex.core.engine import Engine
+
+    truth = np.ones((1, 9, 9), dtype=np.int8)
+    truth[0, 1:8, 1:8] = 0
+    starts = np.array([[[1, 1], [7, 7], [1, 7]]], dtype=np.int32)
+    comm = registry.create("comm", "broadcast")
+
+    class Quiet(type(comm)):
+        def exchange(self, known, pos, active):
+            return np.zeros(len(active), dtype=np.int64)
+
+    part = registry.create("partitioner", "voronoi")
+    fused = Engine(truth, starts, registry.create("selector", "nf"), part, comm)
+    assert fused._steps is not None
+    assert Engine(truth, starts, registry.create("selector", "nf"), part, Quiet())._steps is None
+    # a step hook sees every agent step, so the engine then steps agent by agent: same run
+    stepped = Engine(truth, starts, registry.create("selector", "nf"), registry.create("partitioner", "voronoi"),
+                     registry.create("comm", "broadcast"))
+    calls = []
+    a = fused.run()
+    b = stepped.run(on_step=lambda eng, i, ok: calls.append(i))
+    assert calls[:3] == [0, 1, 2] and len(calls) == 3 * int(b.rounds[0])
+    for name in ("known", "central", "pos", "goal", "steps_off", "moves", "comm_bits", "rounds"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name

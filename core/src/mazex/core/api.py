@@ -310,6 +310,12 @@ class CommModel(Plugin):
         """``(B, A, A)`` bool: agents ``a`` and ``b`` can communicate (the diagonal is True)."""
         raise NotImplementedError
 
+    def fused_spec(self) -> dict | None:
+        """The built-in ``broadcast`` model returns ``{"range": ..., "bits_per_pair": ...}``, which
+        lets the engine run a round's agent steps, exchanges included, in one kernel launch
+        (:mod:`mazex.kernels.steps`); the default ``None`` makes it call :meth:`exchange`."""
+        return None
+
     def exchange(self, known: np.ndarray, pos: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Exchange maps in place on ``known`` ``(B, A, H, W)``; return ``(B,)`` bits spent."""
         raise NotImplementedError
@@ -412,9 +418,12 @@ def set_order_rank(region: np.ndarray) -> np.ndarray:
     if rank is None:
         h, w = region.shape
         rank = np.full((h, w), h * w, dtype=np.int32)
-        cells = [(int(r), int(c)) for r, c in np.argwhere(region)]
-        for i, (r, c) in enumerate(list(set(cells))):
-            rank[r, c] = i
+        rows, cols = np.nonzero(region)  # row-major, as the reference built its list
+        order = list(set(zip(rows.tolist(), cols.tolist())))
+        if order:
+            rr, cc = zip(*order)
+            idx = np.array(rr, dtype=np.int64) * w + np.array(cc, dtype=np.int64)
+            rank.reshape(-1)[idx] = np.arange(len(order), dtype=np.int32)
         if len(_SET_RANKS) > 4096:
             _SET_RANKS.clear()
         _SET_RANKS[key] = rank

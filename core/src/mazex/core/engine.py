@@ -33,6 +33,8 @@ from mazex.core.api import (
 from mazex.core.errors import PluginError
 from mazex.kernels import group_merge, plan, sense
 from mazex.kernels.goals import GoalUpdate
+from mazex.kernels.ops import _order
+from mazex.kernels.steps import AgentSteps
 
 _BIG = np.iinfo(np.int32).max
 _NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
@@ -141,6 +143,11 @@ class Engine:
             self._fused_set_order = spec["tie_order"] == "set"
             self._rank = np.zeros((B, A, H, W), dtype=np.int32)
             self._rank_region = None
+        # the agent steps of a round in one launch: goal-mode selectors with the built-in broadcast
+        cspec = comm.fused_spec() if (options.fused and selector.mode == "goal") else None
+        self._steps = None
+        if cspec is not None:
+            self._steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
 
     def _target_area(self) -> np.ndarray:
         """``(B, H, W)`` the interior cells a run must know to complete: the free cells reachable
@@ -269,6 +276,21 @@ class Engine:
         self._push(i, act)
         self._tick("communication", t)
         return ok
+
+    def fused_steps(self) -> np.ndarray:
+        """Agent steps ``0 .. A-1`` of every active run in one kernel launch (see
+        :mod:`mazex.kernels.steps`); returns ``(B,)`` bool, whether any agent moved."""
+        s = self.s
+        t = time.perf_counter()
+        random = self.selector.path_order == "random"
+        moved = self._steps(
+            s.known, s.central, s.truth, s.pos, s.goal, s.steps_off, s.moves, s.comm_bits, s.active,
+            limit=self.options.revisit_limit if self.A > 1 else None,
+            reset_stuck=self.options.revisit_limit is not None and self.A > 1,
+            order=_order("durl" if random else self.selector.path_order),
+            rank=self._path_ranks() if random else None)
+        self._tick("agent steps", t)
+        return moved
 
     def _reassign(self, active: np.ndarray) -> None:
         s = self.s
@@ -467,12 +489,15 @@ class Engine:
             act = s.active.copy()
             n_act = act.sum()
             t_round = time.perf_counter()
-            moved = np.zeros(self.B, dtype=bool)
-            for i in range(self.A):
-                ok = self.agent_step(i)
-                moved |= ok
-                if on_step is not None:
-                    on_step(self, i, ok)
+            if self._steps is not None and on_step is None:
+                moved = self.fused_steps()
+            else:
+                moved = np.zeros(self.B, dtype=bool)
+                for i in range(self.A):
+                    ok = self.agent_step(i)
+                    moved |= ok
+                    if on_step is not None:
+                        on_step(self, i, ok)
             t_steps = time.perf_counter()
             self.end_of_round(moved)
             t_end = time.perf_counter()

@@ -19,6 +19,12 @@ class Broadcast(CommModel):
         self.range = self.params["range"] or max(rows, cols) // 4
         self.bits_per_pair = 2 * rows * cols
 
+    def fused_spec(self):
+        # only while exchange and in_range are these (a subclass may change the model)
+        if type(self).exchange is not Broadcast.exchange or type(self).in_range is not Broadcast.in_range:
+            return None
+        return {"range": self.range, "bits_per_pair": self.bits_per_pair}
+
     def in_range(self, pos: np.ndarray) -> np.ndarray:
         d = np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1)
         return d <= self.range
