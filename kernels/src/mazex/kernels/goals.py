@@ -207,9 +207,9 @@ def _build():
                       lam: ti.f64, pi_r2: ti.f64, view_range: ti.i32, distinct: ti.i32,
                       always: ti.i32, start_quirk: ti.i32, keep_central: ti.i32,
                       dist: i32, queue: i32, taken: i8, unex: i32, ustamp: i32, passno: i32,
-                      cost: i32, pcount: i32,
-                      sortbuf: i32, ujgr: i64, memb: i32, served: i32, goal_known: i32, n_agents: ti.i32, h: ti.i32,
-                      w: ti.i32):
+                      cost: i32, pcount: i32, cmap: i8, cmap_ok: i32, cvalid: i32, pmemb: i32,
+                      sortbuf: i32, ujgr: i64, memb: i32, served: i32, goal_known: i32,
+                      n_agents: ti.i32, h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
         hw = h * w
         ti.loop_config(serialize=serial)
@@ -221,6 +221,9 @@ def _build():
                 qb = n * (hw + 1)
                 for k in range(n_agents):
                     served[mb + k] = 0
+                    cvalid[mb + k] = 0
+                    pmemb[mb + k] = -1
+                cmap_ok[n] = 0  # agents have moved since the last call
                 for i in range(n_agents):
                     # -- the group of i: i and every agent in range of i (mult: i twice)
                     group_size = 1
@@ -299,15 +302,35 @@ def _build():
                             if kind == 4:
                                 # cu-bso: one BFS per member, agents not blocking (once a pass)
                                 if cost_ready == 0:
+                                    # distances and P of an earlier pass still hold when this
+                                    # pass's merged map is the same (positions do not change
+                                    # during the update): with one group, passes 2..A reuse them
+                                    same_map = cmap_ok[n] != 0
+                                    if same_map:
+                                        for x in range(hw):
+                                            if cmap[db + x] != known[ks + x]:
+                                                same_map = False
+                                    if not same_map:
+                                        for x in range(hw):
+                                            cmap[db + x] = known[ks + x]
+                                        for k in range(n_agents):
+                                            cvalid[mb + k] = 0
+                                        cmap_ok[n] = 1
+                                    same_group = same_map
                                     for k in range(n_agents):
-                                        if memb[mb + k] != 0:
+                                        is_m = ti.cast(memb[mb + k] != 0, ti.i32)
+                                        if is_m != pmemb[mb + k]:
+                                            same_group = False
+                                        pmemb[mb + k] = is_m
+                                        if is_m != 0 and cvalid[mb + k] == 0:
                                             _bfs(known, ks, cost, nb + k * hw, queue, qb,
                                                  pos[(mb + k) * 2], pos[(mb + k) * 2 + 1], h, w, False)
+                                            cvalid[mb + k] = 1
                                     # P for every member at once: on each unknown cell, sort the
                                     # members' finite distances; a member's P is the count of
                                     # strictly smaller ones (the same as counting the others)
                                     sb = mb
-                                    for x in range(hw):
+                                    for x in range(hw * ti.cast(not same_group, ti.i32)):
                                         if known[ks + x] == -1:
                                             m = 0
                                             for k in range(n_agents):
@@ -459,7 +482,7 @@ def _build():
     A64 = (np.dtype(np.int64), 1)
     _K["goal_update"] = _Launcher(goal_update_k, (
         A8, A8, A8, A8, A32, A32, A8, A8, A32, int, int, float, float, int, int, int, int, int,
-        A32, A32, A8, A32, A32, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
+        A32, A32, A8, A32, A32, A32, A32, A32, A8, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
     return _K
 
 
@@ -495,6 +518,12 @@ class GoalUpdate:
         self.cost = np.empty(b * a * hw if kind == "cu-bso" else 1, dtype=np.int32)
         self.pcount = np.empty(b * a * hw if kind == "cu-bso" else 1, dtype=np.int32)
         self.sortbuf = np.empty(b * a, dtype=np.int32)
+        # cu-bso's reuse of distances between passes: the map they were computed on, per agent
+        # whether its distances are valid, and the member set of P
+        self.cmap = np.empty(b * hw if kind == "cu-bso" else 1, dtype=np.int8)
+        self.cmap_ok = np.zeros(b, dtype=np.int32)
+        self.cvalid = np.zeros(b * a, dtype=np.int32)
+        self.pmemb = np.zeros(b * a, dtype=np.int32)
         self.ujgr = np.empty(b * hw, dtype=np.int64)
         self.memb = np.empty(b * a, dtype=np.int32)
         self.served = np.empty(b * a, dtype=np.int32)
@@ -519,6 +548,7 @@ class GoalUpdate:
             flat(pos, np.int32), goal.reshape(-1), flat(in_range, np.int8), flat(active, np.int8),
             rk, int(rank is not None), self.kind, self.lam, self.pi_r2, self.view_range,
             int(distinct), int(always), int(start_quirk), int(keep_central),
-            self.dist, self.queue, self.taken, self.unex, self.ustamp, self.passno, self.cost, self.pcount, self.sortbuf,
+            self.dist, self.queue, self.taken, self.unex, self.ustamp, self.passno, self.cost,
+            self.pcount, self.cmap, self.cmap_ok, self.cvalid, self.pmemb, self.sortbuf,
             self.ujgr, self.memb,
             self.served, self.goal_known, a, h, w)
