@@ -105,7 +105,8 @@ def test_profile_reports_every_phase_for_a_batch():
     assert {"sensing", "communication", "regions", "distance fields", "selection", "planning"} <= set(prof["seconds"])
     r = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--batch", "3")
     assert r.exit_code == 0, r.output
-    assert "selection includes the group maps and distance fields" in r.stdout
+    assert "every round of the batch ran in one kernel launch" in r.stdout
+    assert "whole rounds (fused)" in r.stdout
     fused = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--json")
     plain = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--json", "--no-fused")
     strip = lambda out: {k: v for k, v in json.loads(out).items() if k not in ("compute_seconds", "exploration_time")}  # noqa: E731

@@ -1,7 +1,7 @@
 """The fused goal update (one kernel launch a round) gives exactly the numpy path's runs.
 
 ``ModelOptions(fused=False)`` makes the engine call each selector's numpy ``select`` per agent slot
-(the reference path); the default runs :mod:`mazex.kernels.goals`. Whole runs must agree in every
+(the reference path); the default runs :mod:`mazex.kernels.fused`. Whole runs must agree in every
 metric, the coverage curve included, for every built-in frontier selector and parameter setting.
 """
 
@@ -27,6 +27,7 @@ CASES = [
     ("cu-lvp", {"tie_order": "row-major", "lambda": "0"}),
     ("cu-bso", {}),
     ("cu-bso", {"tie_order": "row-major"}),
+    ("nf", {"partitioner": "none"}),
 ]
 
 
@@ -45,9 +46,11 @@ def _pair(config, seeds, runner=run_batch, **kwargs):
 
 @pytest.mark.parametrize("selector,params", CASES, ids=[f"{s}-{'-'.join(p.values()) or 'default'}" for s, p in CASES])
 def test_fused_runs_equal_numpy_runs(selector, params):
+    params = dict(params)
+    partitioner = params.pop("partitioner", "voronoi")
     for agents, prob in ((1, 0.85), (3, 0.15), (6, 0.85), (5, 0.15)):
         config = ExperimentConfig(selector=selector, agents=agents, size=15, obstacle_prob=prob,
-                                  selector_params=params)
+                                  partitioner=partitioner, selector_params=params)
         fused, plain = _pair(config, [3, 11, 12])
         assert fused == plain, (selector, params, agents, prob)
 
@@ -117,3 +120,43 @@ def test_fused_steps_need_the_builtin_broadcast_and_no_step_hook(registry):
     assert calls[:3] == [0, 1, 2] and len(calls) == 3 * int(b.rounds[0])
     for name in ("known", "central", "pos", "goal", "steps_off", "moves", "comm_bits", "rounds"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
+
+
+def test_kernel_set_order_matches_cpython_sets():
+    """The in-kernel tie ranks rebuild CPython's set iteration order (tuple hash, probing,
+    resizing); checked against the interpreter's own ``list(set(...))`` on many regions."""
+    from mazex.core.api import set_order_rank
+    from mazex.kernels.fused import set_ranks
+
+    rng = np.random.default_rng(7)
+    for shape in ((31, 31), (5, 9), (51, 17), (1, 1), (64, 3)):
+        regions = rng.random((12,) + shape) < rng.random((12, 1, 1))
+        regions[0] = True
+        regions[1] = False
+        got = set_ranks(regions)
+        for reg, rank in zip(regions, got):
+            assert np.array_equal(rank, set_order_rank(reg)), shape
+
+
+def test_whole_runs_in_one_launch_only_for_builtin_models(registry):
+    from mazex.core.engine import Engine
+
+    truth = np.ones((1, 9, 9), dtype=np.int8)
+    truth[0, 1:8, 1:8] = 0
+    starts = np.array([[[1, 1], [7, 7]]], dtype=np.int32)
+
+    def engine(selector="cu-lvp", partitioner="voronoi", **options):
+        return Engine(truth, starts, registry.create("selector", selector),
+                      registry.create("partitioner", partitioner), registry.create("comm", "broadcast"),
+                      ModelOptions(**options))
+
+    assert engine()._loop is not None and engine(partitioner="none")._loop is not None
+    assert engine(fused=False)._loop is None and engine("hedac")._loop is None
+    loop, hooked = engine(), engine()
+    rounds = []
+    a = loop.run()
+    b = hooked.run(on_round=lambda eng: rounds.append(int(eng.s.rounds[0])))
+    assert rounds == list(range(int(b.rounds[0]) + 1))  # a round hook sees every round
+    for name in ("known", "central", "pos", "goal", "region", "moves", "comm_bits", "rounds"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert [list(c) for c in a.coverage] == [list(c) for c in b.coverage]

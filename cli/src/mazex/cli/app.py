@@ -206,7 +206,10 @@ def run(
             typer.echo(f"profile ({len(rows)} run{'s' if len(rows) > 1 else ''} in one batch, "
                        f"{total:.3f} s in phases; kernels compiled or loaded beforehand in "
                        f"{warm_seconds:.1f} s):")
-            if "group maps" not in phases and "selection" in phases:
+            if "whole rounds (fused)" in phases:
+                typer.echo("  (fused: every round of the batch ran in one kernel launch, so its "
+                           "phases are not timed apart; --no-fused times each phase)")
+            elif "group maps" not in phases and "selection" in phases:
                 typer.echo("  (fused goal update: selection includes the group maps and distance "
                            "fields; --no-fused times them apart)")
             for name, sec in sorted(phases.items(), key=lambda kv: -kv[1]):

@@ -256,7 +256,7 @@ class GoalSelector(Plugin):
         """The fused-kernel twin of this selector, or ``None`` (the default: the engine calls
         :meth:`select`). Only the built-in frontier selectors return one: ``{"kind": name,
         "tie_order": ..., "lambda": ...}`` names their scoring inside
-        :mod:`mazex.kernels.goals`, which the engine then runs for the whole goal update. A
+        :mod:`mazex.kernels.fused`, which the engine then runs for the whole goal update. A
         subclass that overrides :meth:`select` gets ``None`` (see :func:`fused_if_unchanged`)."""
         return None
 
@@ -288,6 +288,12 @@ class Partitioner(Plugin):
         """``(B, A, H, W)`` bool first regions; by default agent ``a`` holds ``owner == a``."""
         return owner[:, None] == np.arange(agents, dtype=owner.dtype)[None, :, None, None]
 
+    def fused_spec(self) -> dict | None:
+        """Built-in partitioners return ``{"merge": bool}`` (voronoi's clique merge, or none),
+        which lets the engine run whole runs in one kernel launch (:class:`mazex.kernels.fused.RunLoop`);
+        the default ``None`` keeps its methods in the loop."""
+        return None
+
     def merge(self, region: np.ndarray, in_range: np.ndarray, active: np.ndarray) -> None:
         """Grow regions in place after a round.
 
@@ -313,7 +319,7 @@ class CommModel(Plugin):
     def fused_spec(self) -> dict | None:
         """The built-in ``broadcast`` model returns ``{"range": ..., "bits_per_pair": ...}``, which
         lets the engine run a round's agent steps, exchanges included, in one kernel launch
-        (:mod:`mazex.kernels.steps`); the default ``None`` makes it call :meth:`exchange`."""
+        (:mod:`mazex.kernels.fused`); the default ``None`` makes it call :meth:`exchange`."""
         return None
 
     def exchange(self, known: np.ndarray, pos: np.ndarray, active: np.ndarray) -> np.ndarray:

@@ -32,9 +32,8 @@ from mazex.core.api import (
 )
 from mazex.core.errors import PluginError
 from mazex.kernels import group_merge, plan, sense
-from mazex.kernels.goals import GoalUpdate
+from mazex.kernels.fused import AgentSteps, GoalUpdate, Reassign, RunLoop, SetRanks
 from mazex.kernels.ops import _order
-from mazex.kernels.steps import AgentSteps
 
 _BIG = np.iinfo(np.int32).max
 _NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
@@ -53,7 +52,7 @@ class ModelOptions:
         distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
         own pass on its second-best cell).
     :param fused: run the goal update of a built-in frontier selector (nf, cu-mnm, cu-jgr, cu-lvp,
-        cu-bso) as one Taichi kernel launch per round (:mod:`mazex.kernels.goals`) instead of
+        cu-bso) as one Taichi kernel launch per round (:mod:`mazex.kernels.fused`) instead of
         calling its numpy ``select`` once per agent slot; the results are identical (tested), so
         this only switches the implementation. Third-party selectors always take the numpy path.
     """
@@ -143,11 +142,21 @@ class Engine:
             self._fused_set_order = spec["tie_order"] == "set"
             self._rank = np.zeros((B, A, H, W), dtype=np.int32)
             self._rank_region = None
+            self._set_ranks_k = SetRanks(B, A, (H, W))
+        # region reassignment and the central known count in one launch
+        self._reassign_k = Reassign(B, A, (H, W)) if options.fused else None
         # the agent steps of a round in one launch: goal-mode selectors with the built-in broadcast
         cspec = comm.fused_spec() if (options.fused and selector.mode == "goal") else None
         self._steps = None
         if cspec is not None:
             self._steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
+        # whole runs in one launch: a built-in selector, broadcast and voronoi or none
+        pspec = partitioner.fused_spec() if options.fused else None
+        self._loop = None
+        if spec is not None and cspec is not None and pspec is not None and selector.idle_round_limit is None:
+            self._loop = RunLoop(spec["kind"], B, A, (H, W), spec.get("lambda", 0.0), self.R,
+                                 cspec["range"], cspec["bits_per_pair"], self.round_cap)
+            self._loop_merge = bool(pspec["merge"])
 
     def _target_area(self) -> np.ndarray:
         """``(B, H, W)`` the interior cells a run must know to complete: the free cells reachable
@@ -279,7 +288,7 @@ class Engine:
 
     def fused_steps(self) -> np.ndarray:
         """Agent steps ``0 .. A-1`` of every active run in one kernel launch (see
-        :mod:`mazex.kernels.steps`); returns ``(B,)`` bool, whether any agent moved."""
+        :mod:`mazex.kernels.fused`); returns ``(B,)`` bool, whether any agent moved."""
         s = self.s
         t = time.perf_counter()
         random = self.selector.path_order == "random"
@@ -292,8 +301,46 @@ class Engine:
         self._tick("agent steps", t)
         return moved
 
-    def _reassign(self, active: np.ndarray) -> None:
+    def run_fused(self) -> None:
+        """Every remaining round of every run in one kernel launch (:class:`RunLoop`); the run's
+        time is split over its rounds, all counted as agent-step time."""
         s = self.s
+        t0 = time.perf_counter()
+        act = s.active.copy()
+        start_rounds = s.rounds.copy()  # 0: the loop starts right after start()
+        random = self.selector.path_order == "random"
+        curve = self._loop(
+            s, self.target, self.target_cells, self._set_ranks() if self._fused_set_order else None,
+            limit=self.options.revisit_limit if self.A > 1 else None,
+            reset_stuck=self.options.revisit_limit is not None and self.A > 1,
+            order=_order("durl" if random else self.selector.path_order),
+            prank=self._path_ranks() if random else None, merge=self._loop_merge,
+            union=bool(self.selector.region_union), stop_when_idle=self.options.stop_when_idle,
+            round_cap=self.round_cap, distinct=bool(self.selector.distinct_goals),
+            always=bool(self.selector.reselect_every_round),
+            keep_central=self.selector.keep_goal_map == "central")
+        self._rank_region = None  # the kernel kept the ranks; recompute if asked again
+        elapsed = time.perf_counter() - t0
+        if self.profile is not None:
+            self.profile["whole rounds (fused)"] += elapsed
+        done = s.rounds - start_rounds
+        share = np.where(act, done / max(int(done[act].sum()), 1), 0.0) * elapsed
+        s.step_seconds += share
+        s.total_seconds += share
+        # the coverage curve: per round, every run's share of the target area known (nan once
+        # it has ended), as the step-by-step loop appends it
+        cov = curve / np.maximum(self.target_cells, 1)[:, None]
+        for r in range(len(s.coverage), int(s.rounds.max()) if self.B else 0):
+            s.coverage.append(np.where(r < s.rounds, cov[:, r], np.nan))
+
+    def _reassign(self, active: np.ndarray) -> np.ndarray | None:
+        """Region reassignment (SPEC 6); with the fused kernel it also returns ``(B,)`` the
+        central map's known cells of the target area (else ``None``)."""
+        s = self.s
+        if self._reassign_k is not None:
+            _, counts = self._reassign_k(s.known, s.central, s.region, s.owner, self.target, s.pos,
+                                         active, union=bool(self.selector.region_union))
+            return counts
         labels = None  # the label map of the regions as they were before any reassignment
         central_unknown = (s.central == UNKNOWN) & self.target
         for i in range(self.A):
@@ -326,8 +373,8 @@ class Engine:
             changed = np.ones((self.B, self.A), dtype=bool)
         else:
             changed = (s.region != self._rank_region).reshape(self.B, self.A, -1).any(axis=2)
-        for b, a in np.argwhere(changed):
-            self._rank[b, a] = set_order_rank(s.region[b, a])
+        if changed.any():
+            self._set_ranks_k(s.region, self._rank, changed)
         self._rank_region = s.region.copy()
         return self._rank
 
@@ -453,15 +500,19 @@ class Engine:
         t = time.perf_counter()
         inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
         self._call(self.partitioner.merge, s.region, inr, act)
-        self._reassign(act)
+        counts = self._reassign(act)
         t = self._tick("regions", t)
         if self.selector.mode == "goal":
             self._goal_update(act)  # times its own phases
         s.rounds[act] += 1
         s.idle_rounds[act & ~moved] += 1
-        cov = self._coverage()
+        if counts is None:
+            cov = self._coverage()
+            full = act & ~((s.central == UNKNOWN) & self.target).reshape(self.B, -1).any(axis=1)
+        else:  # the goal update does not touch the central map: the counts still hold
+            cov = counts / np.maximum(self.target_cells, 1)
+            full = act & (counts == self.target_cells)
         s.coverage.append(np.where(act, cov, np.nan))
-        full = act & ~((s.central == UNKNOWN) & self.target).reshape(self.B, -1).any(axis=1)
         s.completed |= full
         stop = full.copy()
         limit = self.selector.idle_round_limit
@@ -485,6 +536,9 @@ class Engine:
         s.total_seconds += (time.perf_counter() - t0) / self.B
         if on_round is not None:
             on_round(self)
+        if self._loop is not None and on_step is None and on_round is None and s.active.any():
+            self.run_fused()
+            return s
         while s.active.any():
             act = s.active.copy()
             n_act = act.sum()

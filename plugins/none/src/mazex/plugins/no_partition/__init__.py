@@ -9,6 +9,11 @@ class NoPartition(Partitioner):
     name = "none"
     summary = "no partition: every agent's region is the whole grid"
 
+    def fused_spec(self):
+        if type(self).merge is not NoPartition.merge:
+            return None
+        return {"merge": False}
+
     def initial(self, interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
         return np.zeros((starts.shape[0],) + interior.shape, dtype=np.int16)
 

@@ -10,6 +10,11 @@ class Voronoi(Partitioner):
     name = "voronoi"
     summary = "Manhattan Voronoi regions around the starts (lowest index on ties); merged when agents meet"
 
+    def fused_spec(self):
+        if type(self).merge is not Voronoi.merge:
+            return None
+        return {"merge": True}
+
     def initial(self, interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
         return voronoi_owner(interior, starts)
 
