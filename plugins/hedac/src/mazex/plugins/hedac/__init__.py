@@ -2,20 +2,29 @@
 
 Per agent step: copy the agent's known map (anti-revisit cells as walls), make every cell outside
 its region a wall, and solve ``iterations`` Jacobi sweeps of the heat field from ``u = 0`` with
-source ``S`` (known cells of the masked map) on its unknown cells (a batched Taichi kernel). When
-the masked map has no unknown cell the agent can reach, it falls back to a nearest-frontier goal of
-its region on the unmasked map (kept while it stays unknown) and sets ``u = +inf`` along the path
-to it. It then moves to the 4-neighbour with the largest ``u`` whose known value is free or unknown
-(with anti-collision, known agent cells are excluded); ties in neighbour order; none: stay.
+source ``S`` (known cells of the masked map) on its unknown cells. When the masked map has no
+unknown cell the agent can reach, it falls back to a nearest-frontier goal of its region on the
+unmasked map (kept while it stays unknown) and sets ``u = +inf`` along the path to it. It then
+moves to the 4-neighbour with the largest ``u`` whose known value is free or unknown (with
+anti-collision, known agent cells are excluded); ties in neighbour order; none: stay.
 Regions are kept when new ones are taken (union); a run ends at its 10th round without movement.
+
+Only ``u`` at the movable neighbours decides, so the field is evaluated there only, by
+:func:`mazex.kernels.heat_cone.heat_at` (batched Taichi kernels that also build the masked map,
+``S`` and the reachability test; their time is the profile's "heat field"): its values are those
+of the full field (:func:`mazex.kernels.heat_field`) bit for bit, computed over the cells and
+sweeps they depend on.
 """
+
+import time
 
 import numpy as np
 
 from mazex.core import AGENT, UNKNOWN, WALL, GoalSelector, Param, hookimpl
 from mazex.core.api import TIE_ORDER_PARAM, first_by_order
+from mazex.kernels.heat_cone import heat_at
 
-_NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
+_NEIGH = np.array(((1, 0), (-1, 0), (0, 1), (0, -1)), dtype=np.int32)
 _BIG = np.iinfo(np.int32).max
 
 
@@ -43,38 +52,43 @@ class Hedac(GoalSelector):
         a = ctx.pos.shape[1]
         if self._goal is None or self._goal.shape[:2] != (b, a):
             self._goal = np.full((b, a, 2), -1, dtype=np.int32)
-        rows = np.arange(b)
+        rows = np.arange(b)[:, None]
         here = ctx.pos[:, ctx.agent]
-        own = ctx.known.copy()
-        own[ctx.blocked] = WALL
-        masked = own.copy()
-        masked[~ctx.region] = WALL
-        source = (masked >= 0).reshape(b, -1).sum(axis=1).astype(np.float64)
-        passable_m = ctx.kernels.planning_passable(masked)
-        dist_m = ctx.kernels.bfs(passable_m, np.where(ctx.need[:, None], here, -1))
-        reach = ((masked == UNKNOWN) & (dist_m >= 0)).reshape(b, -1).any(axis=1)
-        u = ctx.kernels.heat_field(masked, source, self.params["alpha"], self.params["iterations"],
-                                   active=ctx.need & reach)
+        nbr = here[:, None, :] + _NEIGH[None]  # (B, 4, 2): down, up, right, left
+        r, c = nbr[..., 0], nbr[..., 1]
+        inb = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        rc, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
+        # the agent's map with anti-revisit cells as walls, at the neighbours only
+        own_n = np.where(ctx.blocked[rows, rc, cc], WALL, ctx.known[rows, rc, cc])
+        movable = own_n <= 0
+        if not self.params["anti_collision"]:
+            movable |= own_n == AGENT
+        wanted = ctx.need[:, None] & inb & movable  # the only neighbours whose u decides
+        t0 = time.perf_counter()
+        u, reach = heat_at(ctx.known, ctx.blocked, ctx.region, here,
+                           np.where(wanted[..., None], nbr, -1), self.params["alpha"],
+                           self.params["iterations"], active=ctx.need)
+        profile = getattr(ctx.kernels, "profile", None)
+        if profile is not None:
+            profile["heat field"] = profile.get("heat field", 0.0) + time.perf_counter() - t0
         fallback = ctx.need & ~reach
         if fallback.any():
-            u = self._fallback(ctx, own, u, fallback)
-        movable = own <= 0
-        if not self.params["anti_collision"]:
-            movable |= own == AGENT
+            u = self._fallback(ctx, u, rc, cc, fallback)
         best = np.full(b, -np.inf)
         nxt = here.copy()
-        for dr, dc in _NEIGH:
-            r, c = here[:, 0] + dr, here[:, 1] + dc
-            inb = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-            rc, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
-            val = u[rows, rc, cc]
-            ok = ctx.need & inb & movable[rows, rc, cc] & (val > best)
-            best = np.where(ok, val, best)
-            nxt[ok] = np.stack([r, c], axis=1)[ok]
+        for k in range(4):
+            ok = wanted[:, k] & (u[:, k] > best)
+            best = np.where(ok, u[:, k], best)
+            nxt[ok] = nbr[ok, k]
         return nxt
 
-    def _fallback(self, ctx, own, u, rows_mask):
-        """Nearest-frontier goal in the region on the unmasked map; ``u = +inf`` on its path."""
+    def _fallback(self, ctx, u, rc, cc, rows_mask):
+        """Nearest-frontier goal in the region on the unmasked map; ``u = +inf`` on its path.
+
+        ``u`` holds the ``(B, 4)`` values at the neighbours ``(rc, cc)`` (0 in these rows, where
+        the heat field is not solved); the neighbours on the path get ``+inf``."""
+        own = ctx.known.copy()
+        own[ctx.blocked] = WALL
         b = own.shape[0]
         rows = np.arange(b)
         here = ctx.pos[:, ctx.agent]
@@ -91,9 +105,8 @@ class Hedac(GoalSelector):
         chosen = np.where(keep[:, None], goal, new)
         self._goal[rows_mask, ctx.agent] = chosen[rows_mask]
         path, _ = ctx.kernels.trace_path(dist, np.where(rows_mask[:, None], chosen, -1))
-        u = u.copy()
-        u[path & rows_mask[:, None, None]] = np.inf
-        return u
+        on_path = path[rows[:, None], rc, cc] & rows_mask[:, None]
+        return np.where(on_path, np.inf, u)
 
 
 @hookimpl

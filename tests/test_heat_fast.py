@@ -1,0 +1,240 @@
+"""The hedac heat field at the agent's neighbours (:func:`mazex.kernels.heat_cone.heat_at`):
+bit-identical to the full field of the reference at those cells, and hedac's choices unchanged
+against its former full-field implementation, on random maps and on whole runs."""
+
+import numpy as np
+import pytest
+
+from mazex.core import AGENT, UNKNOWN, WALL, ExperimentConfig, MoveContext, run_batch
+from mazex.core.api import Kernels, first_by_order
+from mazex.kernels import heat_field
+from mazex.kernels import reference as ref
+from mazex.kernels.heat_cone import heat_at
+
+NEIGH = np.array(((1, 0), (-1, 0), (0, 1), (0, -1)), dtype=np.int32)
+
+
+def _masked(known, blocked, region):
+    return np.where(blocked | ~region, WALL, known).astype(np.int8)
+
+
+def _reference(known, blocked, region, here, targets, alpha, iterations, active):
+    """The full field of the numpy reference at ``targets`` (0 where skipped or unreachable)."""
+    masked = _masked(known, blocked, region)
+    n = masked.shape[0]
+    source = (masked >= 0).reshape(n, -1).sum(axis=1).astype(np.float64)
+    dist = ref.bfs_ref((masked != WALL) & (masked != AGENT), np.where(active[:, None], here, -1))
+    reach = ((masked == UNKNOWN) & (dist >= 0)).reshape(n, -1).any(axis=1)
+    u = ref.heat_field_ref(masked, source, alpha, iterations, active=active & reach)
+    t = np.maximum(targets, 0)
+    vals = u[np.arange(n)[:, None], t[..., 0], t[..., 1]]
+    return np.where(targets[..., 0] >= 0, vals, 0.0), reach
+
+
+def _neighbours(here, h, w):
+    nbr = here[:, None, :] + NEIGH[None]
+    inb = (nbr[..., 0] >= 0) & (nbr[..., 0] < h) & (nbr[..., 1] >= 0) & (nbr[..., 1] < w)
+    return np.where(inb[..., None], nbr, -1).astype(np.int32)
+
+
+def _random_case(rng, n, h, w, p_unknown=0.2, p_wall=0.3, p_agent=0.05, fragmented=False):
+    cells = rng.random((n, h, w))
+    known = np.zeros((n, h, w), dtype=np.int8)
+    known[cells < p_wall] = WALL
+    known[(cells >= p_wall) & (cells < p_wall + p_unknown)] = UNKNOWN
+    known[(cells >= p_wall + p_unknown) & (cells < p_wall + p_unknown + p_agent)] = AGENT
+    blocked = rng.random((n, h, w)) < 0.05
+    if fragmented:
+        # a region of separate blobs: a checkerboard of 3x3 blocks
+        rr, cc = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")
+        region = np.broadcast_to(((rr // 3) + (cc // 3)) % 2 == 0, (n, h, w)).copy()
+    else:
+        region = rng.random((n, h, w)) < 0.85
+    # agents anywhere, corners and borders included
+    here = np.stack([rng.integers(0, h, n), rng.integers(0, w, n)], axis=1).astype(np.int32)
+    corners = np.array([[0, 0], [0, w - 1], [h - 1, 0], [h - 1, w - 1], [0, w // 2], [h // 2, 0]])
+    k = min(n, len(corners))
+    here[:k] = corners[rng.permutation(len(corners))[:k]]
+    return known, blocked, region, here
+
+
+def _assert_bitwise(got, want, mask):
+    assert np.array_equal(got.view(np.int64)[mask], want.view(np.int64)[mask])
+
+
+@pytest.mark.parametrize("iterations", [1, 2, 7, 100])
+@pytest.mark.parametrize("fragmented", [False, True])
+def test_neighbour_values_bitwise_equal_to_reference(iterations, fragmented):
+    rng = np.random.default_rng(1000 * iterations + fragmented)
+    for h, w in ((1, 1), (1, 6), (5, 1), (7, 9), (13, 11)):
+        for alpha in (10.0, 0.5):
+            known, blocked, region, here = _random_case(rng, 6, h, w, fragmented=fragmented)
+            targets = _neighbours(here, h, w)
+            active = np.array([1, 1, 1, 0, 1, 1], dtype=bool)
+            got, reach = heat_at(known, blocked, region, here, targets, alpha, iterations, active)
+            want, want_reach = _reference(known, blocked, region, here, targets, alpha, iterations,
+                                          active)
+            assert np.array_equal(reach, want_reach)
+            _assert_bitwise(got, want, targets[..., 0] >= 0)
+            assert not got[~active].any() and not got[targets[..., 0] < 0].any()
+
+
+@pytest.mark.parametrize("iterations", [1, 2, 3, 7, 30, 100])
+def test_maze_like_maps_with_far_sources(iterations):
+    # corridors and few unknown cells far away: the cones and the fixed point matter here
+    rng = np.random.default_rng(iterations)
+    n, h, w = 4, 15, 17
+    known = np.full((n, h, w), WALL, dtype=np.int8)
+    known[:, 1:-1:2, 1:-1] = 0  # horizontal corridors
+    for i in range(n):
+        for r in range(2, h - 1, 2):
+            known[i, r, rng.integers(1, w - 1, 2)] = 0  # openings between them
+        known[i, rng.integers(1, h - 1, 2) | 1, rng.integers(1, w - 1, 2)] = UNKNOWN
+    blocked = np.zeros((n, h, w), dtype=bool)
+    region = np.ones((n, h, w), dtype=bool)
+    region[1, :, w // 2:] = False
+    here = np.array([[1, 1], [13, 15], [7, 8], [1, 15]], dtype=np.int32)
+    # the four neighbours, plus some farther cells as extra targets
+    targets = np.concatenate([_neighbours(here, h, w), np.array([[[3, 3], [9, 9]]] * n)], axis=1)
+    active = np.ones(n, dtype=bool)
+    got, reach = heat_at(known, blocked, region, here, targets, 10.0, iterations)
+    want, want_reach = _reference(known, blocked, region, here, targets, 10.0, iterations, active)
+    assert np.array_equal(reach, want_reach)
+    _assert_bitwise(got, want, targets[..., 0] >= 0)
+
+
+def test_hand_case():
+    # 1x3 strip, the agent on the free middle cell, the left cell unknown; alpha 1, T = 2, S = 2:
+    # u1 = [2 / (1 + 1), 0, 0], u2(left) = (u1(middle) + 2) / 2 = 1, u2(right) = u1(middle) / 2 = 0
+    known = np.array([[[UNKNOWN, 0, 0]]], dtype=np.int8)
+    none = np.zeros(known.shape, bool)
+    vals, reach = heat_at(known, none, ~none, np.array([[0, 1]]), np.array([[[0, 0], [0, 2]]]), 1.0, 2)
+    assert reach[0]
+    want = ref.heat_field_ref(known, np.array([2.0]), 1.0, 2)[0, 0]
+    assert vals[0].tolist() == [want[0], want[2]] == [1.0, 0.0]
+
+
+def test_unreachable_unknown_gives_zero_and_no_reach():
+    # the unknown cell lies behind an agent mark: not reachable, values stay 0 (hedac falls back)
+    known = np.array([[[UNKNOWN, AGENT, 0, 0]]], dtype=np.int8)
+    none = np.zeros(known.shape, bool)
+    vals, reach = heat_at(known, none, ~none, np.array([[0, 2]]), np.array([[[0, 1], [0, 3]]]), 10.0, 100)
+    assert not reach[0] and not vals.any()
+
+
+def test_arguments_are_checked():
+    known = np.zeros((1, 3, 3), dtype=np.int8)
+    none = np.zeros(known.shape, bool)
+    with pytest.raises(ValueError):
+        heat_at(known, none, ~none, np.array([[1, 1]]), np.full((1, 4, 2), -1), 10.0, 0)
+    with pytest.raises(ValueError):
+        heat_at(known, none, ~none, np.array([[3, 1]]), np.full((1, 4, 2), -1), 10.0, 5)
+    # targets outside the grid are skipped
+    vals, _ = heat_at(known, none, ~none, np.array([[1, 1]]), np.array([[[5, 1], [-1, 0]]]), 10.0, 5)
+    assert not vals.any()
+
+
+# ------------------------------------------------------------------ hedac against its full field
+
+def _full_field_next_cells(params, goal, ctx):
+    """hedac's former next_cells: the whole heat field, then the best movable neighbour.
+
+    ``goal`` is the selector's ``(B, A, 2)`` fallback goal state, updated in place."""
+    b, h, w = ctx.known.shape
+    rows = np.arange(b)
+    here = ctx.pos[:, ctx.agent]
+    own = ctx.known.copy()
+    own[ctx.blocked] = WALL
+    masked = own.copy()
+    masked[~ctx.region] = WALL
+    source = (masked >= 0).reshape(b, -1).sum(axis=1).astype(np.float64)
+    k = ctx.kernels
+    dist_m = k.bfs(k.planning_passable(masked), np.where(ctx.need[:, None], here, -1))
+    reach = ((masked == UNKNOWN) & (dist_m >= 0)).reshape(b, -1).any(axis=1)
+    u = heat_field(masked, source, params["alpha"], params["iterations"], active=ctx.need & reach)
+    fallback = ctx.need & ~reach
+    if fallback.any():
+        dist = k.bfs(k.planning_passable(own), np.where(fallback[:, None], here, -1))
+        g = goal[:, ctx.agent]
+        gg = np.maximum(g, 0)
+        keep = fallback & (g[:, 0] >= 0) & (own[rows, gg[:, 0], gg[:, 1]] == UNKNOWN)
+        cand = (own == UNKNOWN) & ctx.region & (dist >= 0)
+        d = np.where(cand, dist, np.iinfo(np.int32).max)
+        dmin = d.reshape(b, -1).min(axis=1)
+        new = first_by_order(cand & (d == dmin[:, None, None]), ctx.region, params["tie_order"])
+        new = np.where((new[:, 0] >= 0)[:, None], new, here)
+        chosen = np.where(keep[:, None], g, new)
+        goal[fallback, ctx.agent] = chosen[fallback]
+        path, _ = k.trace_path(dist, np.where(fallback[:, None], chosen, -1))
+        u = u.copy()
+        u[path & fallback[:, None, None]] = np.inf
+    movable = own <= 0
+    if not params["anti_collision"]:
+        movable |= own == AGENT
+    best = np.full(b, -np.inf)
+    nxt = here.copy()
+    for dr, dc in NEIGH:
+        r, c = here[:, 0] + dr, here[:, 1] + dc
+        inb = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+        rc, cc = np.clip(r, 0, h - 1), np.clip(c, 0, w - 1)
+        val = u[rows, rc, cc]
+        ok = ctx.need & inb & movable[rows, rc, cc] & (val > best)
+        best = np.where(ok, val, best)
+        nxt[ok] = np.stack([r, c], axis=1)[ok]
+    return nxt
+
+
+@pytest.mark.parametrize("anti_collision", [True, False])
+def test_hedac_choices_match_full_field_on_random_contexts(registry, anti_collision):
+    rng = np.random.default_rng(5 + anti_collision)
+    for alpha, iterations in ((10.0, 100), (2.0, 7), (10.0, 1)):
+        params = {"alpha": alpha, "iterations": iterations, "anti_collision": anti_collision}
+        for trial in range(6):
+            b, a, h, w = 8, 3, 9, 10
+            known, blocked, region, here = _random_case(rng, b, h, w, p_unknown=0.1,
+                                                        fragmented=trial % 2 == 1)
+            pos = np.stack([np.stack([rng.integers(0, h, b), rng.integers(0, w, b)], 1)] * a, 1)
+            pos = pos.astype(np.int32)
+            pos[:, 1] = here
+            known[np.arange(b), here[:, 0], here[:, 1]] = AGENT
+            need = rng.random(b) < 0.9
+            ctx = MoveContext(agent=1, need=need, known=known, region=region, pos=pos,
+                              blocked=blocked, view_range=2, kernels=Kernels())
+            sel = registry.create("selector", "hedac", params)
+            got = sel.next_cells(ctx)
+            goal = np.full((b, a, 2), -1, dtype=np.int32)
+            want = _full_field_next_cells(sel.params, goal, ctx)
+            assert np.array_equal(got[need], want[need])
+            assert np.array_equal(sel._goal, goal)
+
+
+@pytest.mark.parametrize("agents,obstacle_prob,params", [
+    (1, 0.85, {}), (3, 0.85, {}), (4, 0.15, {}), (2, 0.5, {"alpha": 3.0, "iterations": 40}),
+    (3, 0.85, {"anti_collision": False}),
+])
+def test_hedac_choices_match_full_field_over_whole_runs(agents, obstacle_prob, params):
+    # every next_cells call of real runs (fallbacks, anti-revisit cells and agent marks included)
+    # is checked against the former full-field implementation from the same selector state
+    calls = []
+
+    def hook(engine):
+        sel = engine.selector
+        fast = sel.next_cells
+
+        def checked(ctx):
+            b, a = ctx.known.shape[0], ctx.pos.shape[1]
+            goal = (np.full((b, a, 2), -1, dtype=np.int32) if sel._goal is None
+                    or sel._goal.shape[:2] != (b, a) else sel._goal.copy())
+            want = _full_field_next_cells(sel.params, goal, ctx)
+            got = fast(ctx)
+            assert np.array_equal(got[ctx.need], want[ctx.need])
+            assert np.array_equal(sel._goal, goal)
+            calls.append(int(ctx.need.sum()))
+            return got
+
+        sel.next_cells = checked
+
+    config = ExperimentConfig(selector="hedac", agents=agents, size=13, obstacle_prob=obstacle_prob,
+                              selector_params=params)
+    rows = run_batch(config, [3, 4, 5], engine_hook=hook)
+    assert len(rows) == 3 and sum(calls) > 50
