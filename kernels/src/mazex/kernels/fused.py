@@ -425,21 +425,42 @@ def _build():
                         if kind == 4:
                             # cu-bso: one BFS per member, agents not blocking (once a pass)
                             if cost_ready == 0:
-                                # distances and P of an earlier pass still hold when this
-                                # pass's merged map is the same (positions do not change
-                                # during the update): with one group, passes 2..A reuse them
-                                same_map = cmap_ok[n] != 0
-                                if same_map:
-                                    for x in range(hw):
-                                        if cmap[db + x] != known[ks + x]:
-                                            same_map = False
-                                if not same_map:
-                                    for x in range(hw):
-                                        cmap[db + x] = known[ks + x]
+                                # cu-bso's distances ignore agent marks and whether a cell is
+                                # free or unknown: they depend on the map's walls only, and
+                                # positions do not change during the update. So an earlier
+                                # pass's distances hold while the walls are the same, and its P
+                                # while the group is too and every unknown cell now was unknown
+                                # then (P was computed on those). cmap per run: the walls and
+                                # the unknown cells of P, then this map's walls and unknown cells.
+                                nw = (hw + 63) >> 6
+                                cb = n * 4 * nw
+                                for q in range(nw):
+                                    wq = ti.u64(0)
+                                    uq = ti.u64(0)
+                                    for j in range(64):
+                                        x = q * 64 + j
+                                        if x < hw:
+                                            v = known[ks + x]
+                                            if v == 1:
+                                                wq |= _bit(x)
+                                            elif v == -1:
+                                                uq |= _bit(x)
+                                    cmap[cb + 2 * nw + q] = wq
+                                    cmap[cb + 3 * nw + q] = uq
+                                same_walls = cmap_ok[n] != 0
+                                for q in range(nw):
+                                    if cmap[cb + q] != cmap[cb + 2 * nw + q]:
+                                        same_walls = False
+                                if not same_walls:
+                                    for q in range(nw):
+                                        cmap[cb + q] = cmap[cb + 2 * nw + q]
                                     for k in range(n_agents):
                                         cvalid[mb + k] = 0
                                     cmap_ok[n] = 1
-                                same_group = same_map
+                                same_group = same_walls
+                                for q in range(nw):
+                                    if (cmap[cb + 3 * nw + q] & ~cmap[cb + nw + q]) != 0:
+                                        same_group = False
                                 for k in range(n_agents):
                                     is_m = ti.cast(memb[mb + k] != 0, ti.i32)
                                     if is_m != pmemb[mb + k]:
@@ -449,6 +470,9 @@ def _build():
                                         _bfs(known, ks, cost, nb + k * hw, queue, qb,
                                              pos[(mb + k) * 2], pos[(mb + k) * 2 + 1], h, w, False)
                                         cvalid[mb + k] = 1
+                                if not same_group:
+                                    for q in range(nw):
+                                        cmap[cb + nw + q] = cmap[cb + 3 * nw + q]
                                 # P for every member at once: on each unknown cell, sort the
                                 # members' finite distances; a member's P is the count of
                                 # strictly smaller ones (the same as counting the others)
@@ -964,7 +988,7 @@ def _build():
                       lam: ti.f64, pi_r2: ti.f64, view_range: ti.i32, distinct: ti.i32,
                       always: ti.i32, start_quirk: ti.i32, keep_central: ti.i32,
                       dist: i32, queue: i32, taken: i8, unex: i32, ustamp: i32, passno: i32,
-                      cost: i32, pcount: i32, cmap: i8, cmap_ok: i32, cvalid: i32, pmemb: i32,
+                      cost: i32, pcount: i32, cmap: u64, cmap_ok: i32, cvalid: i32, pmemb: i32,
                       sortbuf: i32, ujgr: i64, memb: i32, served: i32, goal_known: i32,
                       n_agents: ti.i32, h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
@@ -1015,7 +1039,7 @@ def _build():
               prank: i32, ip: i32, fp: f64, moved: i8, inr: i8, grp: i32, rbits: u64, dirty: i8,
               changed: i8, counts: i64, labels: i32, tabs: i32, dist: i32, queue: i32,
               unk: u64, twos: u64, cunk: u64, taken: i8, unex: i32, ustamp: i32, passno: i32,
-              cost: i32, pcount: i32, cmap: i8, cmap_ok: i32, cvalid: i32, pmemb: i32, sortbuf: i32,
+              cost: i32, pcount: i32, cmap: u64, cmap_ok: i32, cvalid: i32, pmemb: i32, sortbuf: i32,
               ujgr: i64, memb: i32, served: i32, goal_known: i32):
         # the scalars come in ip (int32) and fp (float64): Taichi takes at most 64 arguments
         use_rank = ip[0]
@@ -1085,7 +1109,7 @@ def _build():
     AU = (np.dtype(np.uint64), 1)
     _K["goal_update"] = _Launcher(goal_update_k, (
         A8, A8, A8, A8, A32, A32, A8, A8, A32, int, int, float, float, int, int, int, int, int,
-        A32, A32, A8, A32, A32, A32, A32, A32, A8, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
+        A32, A32, A8, A32, A32, A32, A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
     _K["steps"] = _Launcher(steps_k, (
         A8, A8, A8, A32, A32, A32, A64, A64, A8, A8, int, int, A32, A32, int, int, int, int,
         A32, A32, AU, AU, AU, int, int, int))
@@ -1096,7 +1120,7 @@ def _build():
     _K["run"] = _Launcher(run_k, (
         A8, A8, A8, A8, A16, A8, A32, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A32,
         A32, A32, AF, A8, A8, A32, AU, A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A8, A32, A32, A32,
-        A32, A32, A8, A32, A32, A32, A32, A64, A32, A32, A32))
+        A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32))
     return _K
 
 
@@ -1144,7 +1168,7 @@ class GoalUpdate:
         self.sortbuf = np.empty(b * a, dtype=np.int32)
         # cu-bso's reuse of distances between passes: the map they were computed on, per agent
         # whether its distances are valid, and the member set of P
-        self.cmap = np.empty(b * hw if kind == "cu-bso" else 1, dtype=np.int8)
+        self.cmap = np.empty(b * 4 * ((hw + 63) // 64) if kind == "cu-bso" else 1, dtype=np.uint64)
         self.cmap_ok = np.zeros(b, dtype=np.int32)
         self.cvalid = np.zeros(b * a, dtype=np.int32)
         self.pmemb = np.zeros(b * a, dtype=np.int32)
