@@ -53,40 +53,53 @@ def generate_maze(rows: int, cols: int, obstacle_prob: float, rng: np.random.Gen
     :param options: generator quirks.
     """
     h, w = rows // 2, cols // 2
-    g = np.ones((2 * h + 1, 2 * w + 1), dtype=np.int8)
-    # 2. randomised depth-first walk over the lattice
+    gh, gw = 2 * h + 1, 2 * w + 1
+    g = [[WALL] * gw for _ in range(gh)]  # Python lists: element access is the walk's cost
+    # 2. randomised depth-first walk over the lattice. Every lattice cell is entered once (the
+    # first one too when it is left walled) and left once, so the walk makes a known number of
+    # steps, each drawing one permutation of the four directions: they are drawn at once
+    # (Generator.permuted consumes the generator exactly as that many permutation(4) calls).
     stack = [(0, 0)]
     if not options.reenter_start:
-        g[1, 1] = FREE
+        g[1][1] = FREE
+    entries = h * w - (0 if options.reenter_start else 1)
+    steps = 2 * entries + 1
+    perms = rng.permuted(np.tile(np.arange(4), (steps, 1)), axis=1).tolist()
+    step = 0
     while stack:
         x, y = stack[-1]
-        order = rng.permutation(4)
+        order = perms[step]
+        step += 1
         for k in order:
             dx, dy = _DIRS[k]
             nx, ny = x + dx, y + dy
-            if 0 <= nx < h and 0 <= ny < w and g[2 * nx + 1, 2 * ny + 1] == WALL:
-                g[2 * nx + 1, 2 * ny + 1] = FREE
-                g[2 * x + 1 + dx, 2 * y + 1 + dy] = FREE
+            if 0 <= nx < h and 0 <= ny < w and g[2 * nx + 1][2 * ny + 1] == WALL:
+                g[2 * nx + 1][2 * ny + 1] = FREE
+                g[2 * x + 1 + dx][2 * y + 1 + dy] = FREE
                 stack.append((nx, ny))
                 break
         else:
             stack.pop()
-    # 3. loops
+    if step != steps:  # the walk's step count is fixed by the lattice; never happens
+        raise AssertionError(f"maze walk took {step} steps, expected {steps}")
+    g = np.array(g, dtype=np.int8).reshape(gh, gw)
+    # 3. loops: every free cell opens its four neighbours with probability 1 - obstacle_prob
     free = np.argwhere(g == FREE)
     opens = rng.random(len(free)) < (1.0 - obstacle_prob)
-    gh, gw = g.shape
-    for (r, c) in free[opens]:
-        for dr, dc in _DIRS:
-            rr, cc = r + dr, c + dc
-            if 0 <= rr < gh and 0 <= cc < gw:
-                g[rr, cc] = FREE
+    for dr, dc in _DIRS:
+        rr, cc = free[opens, 0] + dr, free[opens, 1] + dc
+        ok = (rr >= 0) & (rr < gh) & (cc >= 0) & (cc < gw)
+        g[rr[ok], cc[ok]] = FREE
     _rewall_border(g)
-    # 5. un-trapping, in place, row-major over every cell
+    # 5. un-trapping, in place, row-major over every cell (each cell sees the earlier openings)
     if options.untrap:
+        rows_ = g.tolist()
         for r in range(1, gh - 1):
+            above, row, below = rows_[r - 1], rows_[r], rows_[r + 1]
             for c in range(1, gw - 1):
-                if g[r + 1, c] and g[r - 1, c] and g[r, c + 1] and g[r, c - 1]:
-                    g[r + 1, c] = g[r - 1, c] = g[r, c + 1] = g[r, c - 1] = FREE
+                if below[c] and above[c] and row[c + 1] and row[c - 1]:
+                    below[c] = above[c] = row[c + 1] = row[c - 1] = FREE
+        g = np.array(rows_, dtype=np.int8).reshape(gh, gw)
     _rewall_border(g)
     return g
 
