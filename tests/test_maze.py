@@ -69,3 +69,18 @@ def test_starts_distinct_and_free():
 def test_too_many_agents_for_free_cells():
     with pytest.raises(ExploreError, match="free cells"):
         make_run(0, 5, 1.0, 9)
+
+
+def test_mazes_are_those_of_the_original_generator():
+    """Digests of mazes made by the first (element-by-element numpy) generator: the faster one
+    must draw the same random numbers in the same order and build the same grids."""
+    import hashlib
+
+    from mazex.core.maze import generate_maze
+
+    expected = {(0, 0.85): "9b2a5afcd757fc60", (0, 0.15): "7972d94f96f2c790",
+                (1, 0.85): "2dfd628f91c09049", (1, 0.15): "95c159c674b6f8ad",
+                (2, 0.85): "10e2ddc3866560ee", (2, 0.15): "4e62341e98844a7e"}
+    for (seed, p), digest in expected.items():
+        g = generate_maze(30, 30, p, np.random.default_rng(seed))
+        assert hashlib.sha256(g.tobytes()).hexdigest()[:16] == digest, (seed, p)
