@@ -478,7 +478,14 @@ def _build():
                                 # strictly smaller ones (the same as counting the others)
                                 sb = mb
                                 for x in range(hw * ti.cast(not same_group, ti.i32)):
+                                    # only cells a member may take: unknown, in some member's
+                                    # region (the regions are fixed during the update)
+                                    mine = 0
                                     if known[ks + x] == -1:
+                                        for k in range(n_agents):
+                                            if memb[mb + k] != 0 and region[nb + k * hw + x] != 0:
+                                                mine = 1
+                                    if mine != 0:
                                         m = 0
                                         for k in range(n_agents):
                                             if memb[mb + k] != 0:
