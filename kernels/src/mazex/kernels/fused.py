@@ -541,8 +541,16 @@ def _build():
                                     top_len = 1.0
                                 best_s = -math.inf
                                 best_rank = big
+                                # the queue is in BFS order (path lengths never decrease), and no
+                                # cell can score above top_gain - lambda * L / max L with
+                                # top_gain = 8 R / (pi R^2) (every ray cell unknown): once that
+                                # bound is below the best score, no later candidate can win or
+                                # tie (rounding keeps both sides monotonic)
+                                top_gain = ti.cast(8 * view_range, ti.f64) / pi_r2
                                 for q in range(tail):
                                     x = queue[qb + q]
+                                    if top_gain - lam * ti.cast(dist[db + x] + 1, ti.f64) / top_len < best_s:
+                                        break
                                     if _is_cand(known, ks, region, rs, target, taken, db, x, use):
                                         u = _unex_get(known, ks, unex, ustamp, db, x, stamp, view_range, h, w)
                                         gain = ti.cast(u, ti.f64) / pi_r2
