@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import os
+import statistics
 import sys
 import time
 from collections import defaultdict
@@ -25,8 +26,24 @@ AGENTS = "1,2,4,6,8,10,15,20"
 REFERENCE_SECONDS = {("cu-bso", 4): 580.0, ("hedac", 4): 390.0, ("cu-lvp", 4): 2.0}
 
 
-def _init_worker():
+_WARM = {"seconds": 0.0}
+
+
+def _init_worker(selectors):
+    """One Taichi thread per worker; start-up (imports, kernel compilation or cache loading) is
+    done here, on a tiny maze per selector, and timed apart from the sweep."""
     os.environ["MAZEX_THREADS"] = "1"
+    t = time.perf_counter()
+    from mazex.core import ExperimentConfig, run_batch
+
+    for sel in selectors:
+        run_batch(ExperimentConfig(selector=sel, agents=2, size=7, obstacle_prob=0.5), [0])
+    _WARM["seconds"] = time.perf_counter() - t
+
+
+def _ready(_):
+    time.sleep(0.5)  # long enough that every worker takes one
+    return os.getpid(), _WARM["seconds"]
 
 
 def _cell(task):
@@ -56,9 +73,12 @@ def main(argv=None) -> int:
     tasks.sort(key=lambda t: (t[0] in ("hedac", "cu-bso"), t[1]), reverse=True)
     busy = defaultdict(float)
     runs = defaultdict(int)
-    t0 = time.perf_counter()
     with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn"),
-                             initializer=_init_worker) as pool:
+                             initializer=_init_worker, initargs=(selectors,)) as pool:
+        warm = dict(pool.map(_ready, range(args.workers)))
+        print(f"worker start-up (imports, kernel compilation or cache), apart from the sweep: "
+              + ", ".join(f"{s:.1f} s" for s in warm.values()), file=sys.stderr)
+        t0 = time.perf_counter()
         for sel, agents, p, sec, n, _ in pool.map(_cell, tasks):
             busy[sel] += sec
             runs[sel] += n
@@ -71,22 +91,32 @@ def main(argv=None) -> int:
     print(f"sweep: {total} runs in {wall:.1f} s wall on {args.workers} workers ({total / wall:.1f} runs/s)")
     full = wall * 500 / args.reps
     print(f"full study at 500 runs a cell (linear extrapolation): {full / 60:.1f} min")
-    # per-run time against the reference's quoted per-run times (4 agents, 30x30)
+    if args.reps == 20 and len(tasks) == 96:
+        print(f"target (the speed issue): 1,920 runs in at most 24 s: {'met' if wall <= 24 else 'NOT met'}")
     from mazex.core import ExperimentConfig, run_batch
 
-    print(f"{'selector':8} {'ours s/run (batch 1)':>21} {'ours s/run (batch 20)':>22} {'reference s/run':>16} {'ratio':>8}")
+    # per-run time against the reference's quoted per-run times (4 agents, 30x30, one core):
+    # medians of 3 repetitions, each over different seeds
+    os.environ["MAZEX_THREADS"] = "1"
+    print(f"{'selector':8} {'ours s/run (batch 1)':>21} {'ours s/run (batch 20)':>22} "
+          f"{'reference s/run':>16} {'ratio (batch 1)':>16} {'ratio (batch 20)':>17}")
     for (sel, agents), ref_s in REFERENCE_SECONDS.items():
         if sel not in selectors:
             continue
         cfg = ExperimentConfig(selector=sel, agents=agents, size=args.size, obstacle_prob=0.85)
         run_batch(cfg, [0])  # warm-up: kernels compiled
-        t = time.perf_counter()
-        run_batch(cfg, [1])
-        one = time.perf_counter() - t
-        t = time.perf_counter()
-        run_batch(cfg, list(range(2, 22)))
-        per = (time.perf_counter() - t) / 20
-        print(f"{sel:8} {one:21.3f} {per:22.3f} {ref_s:16.0f} {ref_s / per:7.0f}x")
+        ones, pers = [], []
+        for rep in range(3):
+            t = time.perf_counter()
+            run_batch(cfg, [1 + rep])
+            ones.append(time.perf_counter() - t)
+            seeds = list(range(10 + 20 * rep, 30 + 20 * rep))
+            t = time.perf_counter()
+            run_batch(cfg, seeds)
+            pers.append((time.perf_counter() - t) / len(seeds))
+        one, per = statistics.median(ones), statistics.median(pers)
+        print(f"{sel:8} {one:21.3f} {per:22.3f} {ref_s:16.0f} {ref_s / one:15.0f}x {ref_s / per:16.0f}x")
+    print("targets (the speed issue): cu-lvp at least 200x, hedac at least 2,000x the reference")
     return 0
 
 

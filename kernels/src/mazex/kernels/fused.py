@@ -77,43 +77,6 @@ def _build():
 
     # ---------------------------------------------------------------- shared functions
     @ti.func
-    def _bfs(known: ti.template(), ka, dist: ti.template(), db, queue: ti.template(), qb, sr, sc,
-             h, w, agents_block: ti.template()):
-        # distances from (sr, sc) on the map at known[ka:], walls blocking (and agent marks when
-        # agents_block); the queue has one spare slot for the branch-free write
-        hw = h * w
-        for x in range(hw):
-            dist[db + x] = -1
-        dist[db + sr * w + sc] = 0
-        queue[qb] = sr * w + sc
-        head = 0
-        tail = 1
-        while head < tail:
-            cell = queue[qb + head]
-            head += 1
-            r = ti.raw_div(cell, w)
-            c = cell - r * w
-            d1 = dist[db + cell] + 1
-            for k in ti.static(range(4)):
-                inb = 0
-                if ti.static(k == 0):
-                    inb = ti.cast(r + 1 < h, ti.i32)
-                elif ti.static(k == 1):
-                    inb = ti.cast(r > 0, ti.i32)
-                elif ti.static(k == 2):
-                    inb = ti.cast(c + 1 < w, ti.i32)
-                else:
-                    inb = ti.cast(c > 0, ti.i32)
-                jc = ti.select(inb, cell + ti.static((1, -1, 0, 0)[k]) * w + ti.static((0, 0, 1, -1)[k]), cell)
-                v = known[ka + jc]
-                ok = inb & ti.cast(dist[db + jc] < 0, ti.i32) & ti.cast(v != 1, ti.i32)
-                if ti.static(agents_block):
-                    ok = ok & ti.cast(v != 2, ti.i32)
-                dist[db + jc] = ti.select(ok, d1, dist[db + jc])
-                queue[qb + tail] = jc
-                tail += ok
-
-    @ti.func
     def _is_cand(known: ti.template(), ks, region: ti.template(), rs, target: ti.template(),
                  taken: ti.template(), db, x, use):
         # a goal candidate: unknown on the slot's map, in its region and the target area, and
@@ -124,13 +87,15 @@ def _build():
     @ti.func
     def _bfs_cand(known: ti.template(), ka, dist: ti.template(), db, queue: ti.template(), qb, sr,
                   sc, h, w, region: ti.template(), rs, target: ti.template(), taken: ti.template(),
-                  use, stop_at_nearest):
-        # BFS on the planning map (walls and agent marks block) from (sr, sc), noting the nearest
-        # candidate's distance and the largest candidate path length + 1. With stop_at_nearest
-        # it stops before expanding the nearest candidates' level: every cell of that level has
-        # been found by then, and every cell nearer is final, so the nearest candidates and the
-        # traced-back paths to them are those of the full BFS (no cell beyond that level has been
-        # found). Returns (dmin, max_len, tail); the found cells are queue[qb : qb + tail].
+                  tb, use, stop_at_nearest, find: ti.template(), agents_block: ti.template()):
+        # BFS from (sr, sc) on the map at known[ka:] (walls block, and agent marks with
+        # agents_block: the planning map), distances at dist[db:]. With find, it notes the nearest
+        # candidate's distance and the largest candidate path length + 1 (candidates: _is_cand,
+        # the target area and taken cells at tb); with stop_at_nearest it stops before expanding
+        # the nearest candidates' level: every cell of that level has been found by then, and
+        # every cell nearer is final, so the nearest candidates and the traced-back paths to them
+        # are those of the full BFS (no cell beyond that level has been found). Returns (dmin,
+        # max_len, tail); the found cells are queue[qb : qb + tail].
         hw = h * w
         for x in range(hw):
             dist[db + x] = -1
@@ -138,9 +103,10 @@ def _build():
         queue[qb] = sr * w + sc
         dmin = big
         max_len = 0
-        if _is_cand(known, ka, region, rs, target, taken, db, sr * w + sc, use):
-            dmin = 0
-            max_len = 1
+        if ti.static(find):
+            if _is_cand(known, ka, region, rs, target, taken, tb, sr * w + sc, use):
+                dmin = 0
+                max_len = 1
         head = 0
         tail = 1
         while head < tail:
@@ -152,24 +118,22 @@ def _build():
             c = cell - r * w
             d1 = dist[db + cell] + 1
             for k in ti.static(range(4)):
-                inb = 0
-                if ti.static(k == 0):
-                    inb = ti.cast(r + 1 < h, ti.i32)
-                elif ti.static(k == 1):
-                    inb = ti.cast(r > 0, ti.i32)
-                elif ti.static(k == 2):
-                    inb = ti.cast(c + 1 < w, ti.i32)
-                else:
-                    inb = ti.cast(c > 0, ti.i32)
-                jc = ti.select(inb, cell + ti.static((1, -1, 0, 0)[k]) * w + ti.static((0, 0, 1, -1)[k]), cell)
-                v = known[ka + jc]
-                if inb != 0 and dist[db + jc] < 0 and v != 1 and v != 2:
-                    dist[db + jc] = d1
-                    queue[qb + tail] = jc
-                    tail += 1
-                    if _is_cand(known, ka, region, rs, target, taken, db, jc, use):
-                        dmin = ti.min(dmin, d1)
-                        max_len = ti.max(max_len, d1 + 1)
+                rr = r + ti.static((1, -1, 0, 0)[k])
+                cc = c + ti.static((0, 0, 1, -1)[k])
+                if 0 <= rr < h and 0 <= cc < w:
+                    jc = rr * w + cc
+                    v = known[ka + jc]
+                    ok = dist[db + jc] < 0 and v != 1
+                    if ti.static(agents_block):
+                        ok = ok and v != 2
+                    if ok:
+                        dist[db + jc] = d1
+                        queue[qb + tail] = jc
+                        tail += 1
+                        if ti.static(find):
+                            if _is_cand(known, ka, region, rs, target, taken, tb, jc, use):
+                                dmin = ti.min(dmin, d1)
+                                max_len = ti.max(max_len, d1 + 1)
         return dmin, max_len, tail
 
     @ti.func
@@ -467,8 +431,9 @@ def _build():
                                         same_group = False
                                     pmemb[mb + k] = is_m
                                     if is_m != 0 and cvalid[mb + k] == 0:
-                                        _bfs(known, ks, cost, nb + k * hw, queue, qb,
-                                             pos[(mb + k) * 2], pos[(mb + k) * 2 + 1], h, w, False)
+                                        _bfs_cand(known, ks, cost, nb + k * hw, queue, qb,
+                                                  pos[(mb + k) * 2], pos[(mb + k) * 2 + 1], h, w,
+                                                  region, rs, target, taken, db, 0, 0, False, False)
                                         cvalid[mb + k] = 1
                                 if not same_group:
                                     for q in range(nw):
@@ -532,7 +497,7 @@ def _build():
                             # stops once the nearest candidates' level is complete
                             dmin, max_len, tail = _bfs_cand(
                                 known, ks, dist, db, queue, qb, sr, sc, h, w, region, rs, target,
-                                taken, use, kind != 2)
+                                taken, db, use, kind != 2, True, True)
                             if kind == 2:
                                 # cu-jgr: Unex/(pi R^2) - lambda * L / max L over all
                                 # candidates; only a score above -1 wins
