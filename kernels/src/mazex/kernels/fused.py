@@ -86,12 +86,13 @@ def _build():
 
     @ti.func
     def _bfs_cand(known: ti.template(), ka, dist: ti.template(), db, queue: ti.template(), qb, sr,
-                  sc, h, w, region: ti.template(), rs, target: ti.template(), taken: ti.template(),
-                  tb, use, stop_at_nearest, find: ti.template(), agents_block: ti.template()):
+                  sc, h, w, cand_map: ti.template(), cb, region: ti.template(), rs,
+                  target: ti.template(), taken: ti.template(), tb, use, stop_at_nearest,
+                  find: ti.template(), agents_block: ti.template()):
         # BFS from (sr, sc) on the map at known[ka:] (walls block, and agent marks with
         # agents_block: the planning map), distances at dist[db:]. With find, it notes the nearest
-        # candidate's distance and the largest candidate path length + 1 (candidates: _is_cand,
-        # the target area and taken cells at tb); with stop_at_nearest it stops before expanding
+        # candidate's distance and the largest candidate path length + 1 (candidates: _is_cand on
+        # cand_map at cb, the target area and taken cells at tb); with stop_at_nearest it stops before expanding
         # the nearest candidates' level: every cell of that level has been found by then, and
         # every cell nearer is final, so the nearest candidates and the traced-back paths to them
         # are those of the full BFS (no cell beyond that level has been found). Returns (dmin,
@@ -104,7 +105,7 @@ def _build():
         dmin = big
         max_len = 0
         if ti.static(find):
-            if _is_cand(known, ka, region, rs, target, taken, tb, sr * w + sc, use):
+            if _is_cand(cand_map, cb, region, rs, target, taken, tb, sr * w + sc, use):
                 dmin = 0
                 max_len = 1
         head = 0
@@ -131,7 +132,7 @@ def _build():
                         queue[qb + tail] = jc
                         tail += 1
                         if ti.static(find):
-                            if _is_cand(known, ka, region, rs, target, taken, tb, jc, use):
+                            if _is_cand(cand_map, cb, region, rs, target, taken, tb, jc, use):
                                 dmin = ti.min(dmin, d1)
                                 max_len = ti.max(max_len, d1 + 1)
         return dmin, max_len, tail
@@ -433,7 +434,8 @@ def _build():
                                     if is_m != 0 and cvalid[mb + k] == 0:
                                         _bfs_cand(known, ks, cost, nb + k * hw, queue, qb,
                                                   pos[(mb + k) * 2], pos[(mb + k) * 2 + 1], h, w,
-                                                  region, rs, target, taken, db, 0, 0, False, False)
+                                                  known, ks, region, rs, target, taken, db, 0, 0,
+                                                  False, False)
                                         cvalid[mb + k] = 1
                                 if not same_group:
                                     for q in range(nw):
@@ -496,8 +498,8 @@ def _build():
                             # the BFS on the planning map; for the nearest-candidate kinds it
                             # stops once the nearest candidates' level is complete
                             dmin, max_len, tail = _bfs_cand(
-                                known, ks, dist, db, queue, qb, sr, sc, h, w, region, rs, target,
-                                taken, db, use, kind != 2, True, True)
+                                known, ks, dist, db, queue, qb, sr, sc, h, w, known, ks, region, rs,
+                                target, taken, db, use, kind != 2, True, True)
                             if kind == 2:
                                 # cu-jgr: Unex/(pi R^2) - lambda * L / max L over all
                                 # candidates; only a score above -1 wins
@@ -761,38 +763,13 @@ def _build():
                                     lab = n_agents - 1 - a  # the lowest index wins
                             labels[db + x] = lab
                         have_labels = 1
-                    # BFS on the planning map (walls and agent marks block) up to the first
-                    # level holding a cell unknown centrally and in the target area
-                    for x in range(hw):
-                        dist[db + x] = -1
+                    # BFS on the planning map up to the first level holding a cell unknown
+                    # centrally and in the target area (the candidates: -1 on the central map,
+                    # "region" and target the target area, nothing taken)
                     src = pos[(n * n_agents + i) * 2] * w + pos[(n * n_agents + i) * 2 + 1]
-                    dist[db + src] = 0
-                    queue[qb] = src
-                    head = 0
-                    tail = 1
-                    dmin = 2147483647
-                    if central[db + src] == -1 and target[db + src] != 0:
-                        dmin = 0
-                    while head < tail:
-                        cell = queue[qb + head]
-                        if dist[db + cell] >= dmin:
-                            break
-                        head += 1
-                        r = ti.raw_div(cell, w)
-                        c = cell - r * w
-                        d1 = dist[db + cell] + 1
-                        for k in ti.static(range(4)):
-                            rr = r + ti.static((1, -1, 0, 0)[k])
-                            cc = c + ti.static((0, 0, 1, -1)[k])
-                            if 0 <= rr < h and 0 <= cc < w:
-                                j = rr * w + cc
-                                v = known[ka + j]
-                                if dist[db + j] < 0 and v != 1 and v != 2:
-                                    dist[db + j] = d1
-                                    queue[qb + tail] = j
-                                    tail += 1
-                                    if central[db + j] == -1 and target[db + j] != 0:
-                                        dmin = ti.min(dmin, d1)
+                    dmin, max_len, tail = _bfs_cand(known, ka, dist, db, queue, qb, ti.raw_div(src, w),
+                                                    src - ti.raw_div(src, w) * w, h, w, central, db,
+                                                    target, db, target, target, db, 0, 1, True, True)
                     best = hw
                     for q in range(tail):
                         x = queue[qb + q]
