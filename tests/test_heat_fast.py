@@ -134,6 +134,28 @@ def test_arguments_are_checked():
     assert not vals.any()
 
 
+def test_scratch_fields_grow_and_stay_exact():
+    # a call needing more slots than the scratch fields hold rebuilds them (and the kernel),
+    # larger; smaller calls then use the larger fields
+    from mazex.kernels import heat_cone
+
+    def check(known, blocked, region, here):
+        targets = _neighbours(here, *known.shape[1:])
+        active = np.ones(len(known), dtype=bool)
+        got, reach = heat_at(known, blocked, region, here, targets, 10.0, 7, active)
+        want, want_reach = _reference(known, blocked, region, here, targets, 10.0, 7, active)
+        assert np.array_equal(reach, want_reach)
+        _assert_bitwise(got, want, targets[..., 0] >= 0)
+
+    rng = np.random.default_rng(7)
+    small = _random_case(rng, 3, 6, 5)
+    check(*small)
+    cap = heat_cone._K["heat_at"][1]
+    check(*_random_case(rng, cap // (20 * 20 + 4 + 1) + 1, 20, 20))  # 4 targets a grid
+    assert heat_cone._K["heat_at"][1] > cap
+    check(*small)
+
+
 # ------------------------------------------------------------------ hedac against its full field
 
 def _full_field_next_cells(params, goal, ctx):

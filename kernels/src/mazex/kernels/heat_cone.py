@@ -46,26 +46,51 @@ import numpy as np
 
 from mazex.kernels.runtime import configured_threads, ensure_init
 
+# The compiled kernel and its scratch fields: (grid entries, slots, launcher, SNode tree). Built
+# on the first call and rebuilt, larger, only when a call needs more scratch than it has.
 _K: dict = {}
+_LOCK = threading.Lock()  # one call at a time uses the scratch fields
+_MIN_ENTRIES = 1 << 16
 
-# Workspace, per run. The grid is padded with a ring of walls (G = (H + 2) * (W + 2) cells) so that
-# a cell's four neighbours are always at +-(W + 2) and +-1. There are m1 = H * W + K + 1 slots: the
-# list (at most H * W), the K targets (slots H * W ...) and the zero slot (m1 - 1). ints: dist and
-# slot (G each, grid-indexed), the BFS queue (G + 1), then per slot its cell, its dsrc and the
-# first slot of each dsrc level (m1 each) and its neighbours' slots (4 * m1); floats: source term,
-# divisor and the two ping-pong buffers (m1 each).
-_FLOATS_PER_SLOT = 4
+# Scratch, in Taichi fields rather than ndarray arguments: fields lie at fixed offsets from one
+# root pointer, the one load the CPU backend repeats after a store (it cannot prove that a store
+# leaves it unchanged), where every ndarray access after a store reloads that argument's data
+# pointer; the sweeps run about twice as fast. Run n's part starts at n * (G + 1) of the grid
+# fields and at n * m1 of the slot fields. The grid is padded with a ring of walls
+# (G = (H + 2) * (W + 2) cells) so that a cell's four neighbours are always at +-(W + 2) and +-1.
+# Grid fields: the masked map, dist, slot (G each) and the BFS queue (G + 1). There are
+# m1 = H * W + K + 1 slots: the list (at most H * W), the K targets (slots H * W ...) and the zero
+# slot (m1 - 1). Slot fields: its cell, the first slot of each dsrc level, its four neighbours'
+# slots (one field each, as absolute indices), the source term, the divisor and the two ping-pong
+# buffers (u_t in ``ua`` for even t, in ``ub`` for odd t).
 
 
-def _int_stride(g: int, m1: int) -> int:
-    return 3 * g + 1 + 7 * m1
-
-
-def _build():
-    if _K:
-        return _K
+def _build(n_grid: int, n_slot: int):
+    """The kernel launcher, with scratch fields for at least ``n_grid`` grid entries and
+    ``n_slot`` slots (callers hold ``_LOCK``)."""
+    got = _K.get("heat_at")
+    if got is not None and got[0] >= n_grid and got[1] >= n_slot:
+        return got[2]
     ti = ensure_init()
     from mazex.kernels.ops import _Launcher
+
+    cap_g, cap_s = max(n_grid, _MIN_ENTRIES), max(n_slot, _MIN_ENTRIES)
+    if got is not None:
+        cap_g, cap_s = max(cap_g, 2 * got[0]), max(cap_s, 2 * got[1])
+        _K.clear()
+        got[3].destroy()
+    fb = ti.FieldsBuilder()
+
+    def field(dtype, size):
+        f = ti.field(dtype)
+        fb.dense(ti.i, size).place(f)
+        return f
+
+    mk = field(ti.i8, cap_g)
+    dist, slot, queue = (field(ti.i32, cap_g) for _ in range(3))
+    cell, lvl, nb0, nb1, nb2, nb3 = (field(ti.i32, cap_s) for _ in range(6))
+    sv, dv, ua, ub = (field(ti.f64, cap_s) for _ in range(4))
+    tree = fb.finalize()
 
     serial = (configured_threads() or os.cpu_count() or 1) == 1
     i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
@@ -76,55 +101,80 @@ def _build():
     AF = (np.dtype(np.float64), 1)
 
     @ti.func
-    def _layout(n, g, m1):
-        # offsets of run n's int arrays: dist, slot, queue, cell, ds, lvl, nb (see _int_stride)
-        ib = n * (3 * g + 1 + 7 * m1)
-        q_o = ib + 2 * g
-        cell_o = q_o + g + 1
-        ds_o = cell_o + m1
-        lvl_o = ds_o + m1
-        return ib, ib + g, q_o, cell_o, ds_o, lvl_o, lvl_o + m1
-
-    @ti.func
     def _nb(x, k: ti.template(), wp):
         # neighbour k (down, up, right, left) of padded cell x
         return x + ti.static((1, -1, 0, 0)[k]) * wp + ti.static((0, 0, 1, -1)[k])
 
     @ti.func
-    def _visit(mk: ti.template(), iw: ti.template(), mb, mark_o, q_o, j, d1, tail, unseen):
-        # branch-free BFS step into padded cell j: entered when open and iw[mark_o + j] passes
-        # ``unseen``; the queue slot is written either way (the queue has one spare slot)
+    def _target(targets: ti.template(), tb, h, w, wp):
+        # the padded cell of the target at targets[tb], or -1 when it lies outside the grid
+        r = targets[tb]
+        c = targets[tb + 1]
+        x = -1
+        if r >= 0 and r < h and c >= 0 and c < w:
+            x = (r + 1) * wp + c + 1
+        return x
+
+    @ti.func
+    def _visit(mb, j, d1, tail, unseen):
+        # branch-free BFS step into padded cell j of the run at mb: entered when open and
+        # ``unseen``; the queue entry is written either way (the queue has one spare entry)
         ok = ti.cast(mk[mb + j] <= 0, ti.i32) & unseen
-        iw[mark_o + j] = ti.select(ok, d1, iw[mark_o + j])
-        iw[q_o + tail] = j
+        dist[mb + j] = ti.select(ok, d1, dist[mb + j])
+        queue[mb + tail] = j
         return tail + ok
 
     @ti.func
-    def _slot_row(mk: ti.template(), iw: ti.template(), fw: ti.template(), mb, x, s, zero,
-                  dist_o, slot_o, nb_o, sv_o, dv_o, s_val, alpha, wp):
-        # slot s computes padded cell x: its neighbours' slots (the zero slot where closed or not
-        # listed), source term and divisor, as the reference counts them
+    def _slot_row(mb, sb, x, zero, s_val, alpha, wp):
+        # the row of a slot computing padded cell x: its neighbours' slots (the zero slot where
+        # closed or not listed), source term and divisor, as the reference counts them
         cnt = 0
+        nbs = ti.Vector([zero, zero, zero, zero])
         for k in ti.static(range(4)):
             j = _nb(x, k, wp)
             is_open = ti.cast(mk[mb + j] <= 0, ti.i32)
-            listed = (is_open & ti.cast(iw[dist_o + j] >= 0, ti.i32)
-                      & ti.cast(iw[slot_o + j] >= 0, ti.i32))
-            iw[nb_o + 4 * s + k] = ti.select(listed, iw[slot_o + j], zero)
+            listed = (is_open & ti.cast(dist[mb + j] >= 0, ti.i32)
+                      & ti.cast(slot[mb + j] >= 0, ti.i32))
+            nbs[k] = ti.select(listed, sb + slot[mb + j], zero)
             cnt += is_open
-        fw[sv_o + s] = ti.select(mk[mb + x] == -1, s_val, 0.0)
-        fw[dv_o + s] = ti.cast(cnt, ti.f64) + alpha
+        return nbs, ti.select(mk[mb + x] == -1, s_val, 0.0), ti.cast(cnt, ti.f64) + alpha
 
     @ti.func
-    def _update(iw: ti.template(), fw: ti.template(), src, q, s_term, div):
-        # the reference's (((((0 + a) + b) + c) + d) + s) / div; 0 + a == a as every value is >= +0
-        return (fw[src + iw[q]] + fw[src + iw[q + 1]] + fw[src + iw[q + 2]] + fw[src + iw[q + 3]]
-                + s_term) / div
+    def _value(u: ti.template(), j):
+        # the reference's (((((0 + a) + b) + c) + d) + s) / div at slot j; 0 + a == a as every
+        # value is >= +0
+        return (u[nb0[j]] + u[nb1[j]] + u[nb2[j]] + u[nb3[j]] + sv[j]) / dv[j]
+
+    @ti.func
+    def _sweep(u_in: ti.template(), u_out: ti.template(), lo, hi):
+        # u_out = one Jacobi update of u_in on slots lo..hi-1; returns the first of them whose
+        # value changed (hi if none). Four values are formed before any is stored: one reload of
+        # the root pointer per four, and the backend packs their sums and divisions into 4-wide
+        # operations (each lane in the same order, so the same bits).
+        n4 = (hi - lo) // 4
+        for q in range(n4):
+            j = lo + 4 * q
+            a = _value(u_in, j)
+            b = _value(u_in, j + 1)
+            c = _value(u_in, j + 2)
+            d = _value(u_in, j + 3)
+            u_out[j] = a
+            u_out[j + 1] = b
+            u_out[j + 2] = c
+            u_out[j + 3] = d
+        for j in range(lo + 4 * n4, hi):
+            u_out[j] = _value(u_in, j)
+        first = hi
+        for j in range(lo, hi):
+            if u_out[j] != u_in[j]:
+                first = j
+                break
+        return first
 
     @ti.kernel
     def heat_at_k(known: i8, blocked: i8, region: i8, here: i32, targets: i32, n_targets: ti.i32,
-                  alpha: ti.f64, iterations: ti.i32, active: i8, reach: i8,
-                  vals: f64, h: ti.i32, w: ti.i32, mk: i8, iw: i32, fw: f64):
+                  alpha: ti.f64, iterations: ti.i32, active: i8, reach: i8, vals: f64,
+                  h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
         hw = h * w
         wp = w + 2
@@ -136,47 +186,45 @@ def _build():
             reach[n] = ti.cast(0, ti.i8)
             for k in range(n_targets):
                 vals[n * n_targets + k] = 0.0
-            if active[n] != 0:
+            hr = here[2 * n]
+            hc = here[2 * n + 1]
+            if active[n] != 0 and (hr < 0 or hr >= h or hc < 0 or hc >= w):
+                reach[n_runs] = ti.cast(1, ti.i8)  # the caller raises
+            elif active[n] != 0:
                 base = n * hw
-                mb = n * g
-                dist_o, slot_o, q_o, cell_o, ds_o, lvl_o, nb_o = _layout(n, g, m1)
-                fb = n * ti.static(_FLOATS_PER_SLOT) * m1
-                sv_o = fb
-                dv_o = fb + m1
-                u_o = fb + 2 * m1
+                mb = n * (g + 1)  # run n's grid entries
+                sb = n * m1  # and slots
 
                 # the padded masked map, S (its known cells), distances reset
-                for i in range(g):
-                    mk[mb + i] = ti.cast(1, ti.i8)
-                    iw[dist_o + i] = -1
                 known_cells = 0
-                for r in range(h):
-                    for c in range(w):
-                        i = base + r * w + c
+                for pr in range(h + 2):
+                    for pc in range(wp):
                         v = ti.cast(1, ti.i8)
-                        if region[i] != 0 and blocked[i] == 0:
-                            v = known[i]
-                        mk[mb + (r + 1) * wp + c + 1] = v
-                        known_cells += ti.cast(v >= 0, ti.i32)
+                        if pr >= 1 and pr <= h and pc >= 1 and pc <= w:
+                            i = base + (pr - 1) * w + pc - 1
+                            if region[i] != 0 and blocked[i] == 0:
+                                v = known[i]
+                            known_cells += ti.cast(v >= 0, ti.i32)
+                        mk[mb + pr * wp + pc] = v
+                        dist[mb + pr * wp + pc] = -1
                 s_val = ti.cast(known_cells, ti.f64)
 
                 # reach: an unknown cell on the masked map connected to the agent's cell through
                 # open cells (the agent's cell is the start whatever it holds); visited cells are
                 # marked -2, which the cone BFS below treats as unvisited
-                h0 = (here[2 * n] + 1) * wp + here[2 * n + 1] + 1
+                h0 = (hr + 1) * wp + hc + 1
                 found = ti.cast(mk[mb + h0] == -1, ti.i32)
-                iw[dist_o + h0] = -2
-                iw[q_o] = h0
+                dist[mb + h0] = -2
+                queue[mb] = h0
                 head = 0
                 tail = 1
                 while head < tail and found == 0:
-                    cell = iw[q_o + head]
+                    x = queue[mb + head]
                     head += 1
                     for k in ti.static(range(4)):
-                        j = _nb(cell, k, wp)
+                        j = _nb(x, k, wp)
                         t0 = tail
-                        tail = _visit(mk, iw, mb, dist_o, q_o, j, -2, tail,
-                                      ti.cast(iw[dist_o + j] == -1, ti.i32))
+                        tail = _visit(mb, j, -2, tail, ti.cast(dist[mb + j] == -1, ti.i32))
                         found = found | (ti.cast(mk[mb + j] == -1, ti.i32) & (tail - t0))
                 reach[n] = ti.cast(found, ti.i8)
 
@@ -185,31 +233,26 @@ def _build():
                     # open targets at 0, then the open neighbours of closed targets at 1
                     tail = 0
                     for k in range(n_targets):
-                        tb = 2 * (n * n_targets + k)
-                        if targets[tb] >= 0:
-                            x = (targets[tb] + 1) * wp + targets[tb + 1] + 1
-                            tail = _visit(mk, iw, mb, dist_o, q_o, x, 0, tail,
-                                          ti.cast(iw[dist_o + x] < 0, ti.i32))
+                        x = _target(targets, 2 * (n * n_targets + k), h, w, wp)
+                        if x >= 0:
+                            tail = _visit(mb, x, 0, tail, ti.cast(dist[mb + x] < 0, ti.i32))
                     if big_t >= 2:
                         for k in range(n_targets):
-                            tb = 2 * (n * n_targets + k)
-                            if targets[tb] >= 0:
-                                x = (targets[tb] + 1) * wp + targets[tb + 1] + 1
-                                if mk[mb + x] > 0:
-                                    for kk in ti.static(range(4)):
-                                        j = _nb(x, kk, wp)
-                                        tail = _visit(mk, iw, mb, dist_o, q_o, j, 1, tail,
-                                                      ti.cast(iw[dist_o + j] < 0, ti.i32))
+                            x = _target(targets, 2 * (n * n_targets + k), h, w, wp)
+                            if x >= 0 and mk[mb + x] > 0:
+                                for kk in ti.static(range(4)):
+                                    j = _nb(x, kk, wp)
+                                    tail = _visit(mb, j, 1, tail,
+                                                  ti.cast(dist[mb + j] < 0, ti.i32))
                     head = 0
                     while head < tail:
-                        cell = iw[q_o + head]
+                        x = queue[mb + head]
                         head += 1
-                        d1 = iw[dist_o + cell] + 1
+                        d1 = dist[mb + x] + 1
                         if d1 <= big_t - 1:
                             for k in ti.static(range(4)):
-                                j = _nb(cell, k, wp)
-                                tail = _visit(mk, iw, mb, dist_o, q_o, j, d1, tail,
-                                              ti.cast(iw[dist_o + j] < 0, ti.i32))
+                                j = _nb(x, k, wp)
+                                tail = _visit(mb, j, d1, tail, ti.cast(dist[mb + j] < 0, ti.i32))
                     cone = tail  # queue[0:cone]: the cone cells
 
                     # the list, by one BFS from the sources in the cone through listed cells:
@@ -217,108 +260,103 @@ def _build():
                     # dsrc <= T - 2. When a slot leaves the queue, every neighbour that will ever
                     # join has joined (its dsrc is at most one more), so its row is final:
                     # neighbour slots (the zero slot where closed or not listed), source term,
-                    # divisor and two +0.0 values; lvl[k] is the first slot with dsrc >= k.
-                    zero = m1 - 1
+                    # divisor and two +0.0 values; lvl[k] is the first slot with dsrc >= k (the
+                    # slots of level k + 1 have all joined once level k is reached).
+                    zero = sb + m1 - 1
                     m = 0
                     for q in range(cone):
-                        x = iw[q_o + q]
-                        iw[slot_o + x] = -1
+                        x = queue[mb + q]
+                        slot[mb + x] = -1
                         if mk[mb + x] == -1:
-                            iw[slot_o + x] = m
-                            iw[cell_o + m] = x
-                            iw[ds_o + m] = 0
+                            slot[mb + x] = m
+                            cell[sb + m] = x
                             m += 1
                     n_lvl = 0
+                    end = 0  # the end of level n_lvl - 1
                     s = 0
                     while s < m:
-                        x = iw[cell_o + s]
-                        ds = iw[ds_o + s]
-                        while n_lvl <= ds:
-                            iw[lvl_o + n_lvl] = s
+                        if s == end:
+                            lvl[sb + n_lvl] = s
                             n_lvl += 1
+                            end = m
+                        x = cell[sb + s]
+                        ds = n_lvl - 1
                         cnt = 0
+                        nbs = ti.Vector([zero, zero, zero, zero])
                         for k in ti.static(range(4)):
                             j = _nb(x, k, wp)
                             # branch-free: a cell outside the cone (dist < 0) has no slot entry
                             # to trust, so it is read and written back unchanged
-                            d_j = iw[dist_o + j]
+                            d_j = dist[mb + j]
                             in_cone = ti.cast(d_j >= 0, ti.i32)
-                            sl = iw[slot_o + j]
+                            sl = slot[mb + j]
                             join = (in_cone & ti.cast(sl < 0, ti.i32)
                                     & ti.cast(ds + 1 + d_j <= big_t - 1, ti.i32)
                                     & ti.cast(ds + 1 <= big_t - 2, ti.i32))
                             sl = ti.select(join, m, sl)
-                            iw[slot_o + j] = sl
-                            iw[cell_o + m] = j
-                            iw[ds_o + m] = ds + 1
+                            slot[mb + j] = sl
+                            cell[sb + m] = j
                             m += join
                             listed = in_cone & ti.cast(sl >= 0, ti.i32)
-                            iw[nb_o + 4 * s + k] = ti.select(listed, sl, zero)
+                            nbs[k] = ti.select(listed, sb + sl, zero)
                             cnt += ti.cast(mk[mb + j] <= 0, ti.i32)
-                        fw[sv_o + s] = ti.select(mk[mb + x] == -1, s_val, 0.0)
-                        fw[dv_o + s] = ti.cast(cnt, ti.f64) + alpha
-                        fw[u_o + s] = 0.0
-                        fw[u_o + m1 + s] = 0.0
+                        nb0[sb + s] = nbs[0]
+                        nb1[sb + s] = nbs[1]
+                        nb2[sb + s] = nbs[2]
+                        nb3[sb + s] = nbs[3]
+                        sv[sb + s] = ti.select(mk[mb + x] == -1, s_val, 0.0)
+                        dv[sb + s] = ti.cast(cnt, ti.f64) + alpha
+                        ua[sb + s] = 0.0
+                        ub[sb + s] = 0.0
                         s += 1
-                    iw[lvl_o + n_lvl] = m
+                    lvl[sb + n_lvl] = m
                     # slots H*W..H*W+K-1: the targets' last update; the zero slot, m1 - 1
                     for k in range(n_targets):
-                        tb = 2 * (n * n_targets + k)
-                        x = (ti.max(targets[tb], 0) + 1) * wp + ti.max(targets[tb + 1], 0) + 1
-                        _slot_row(mk, iw, fw, mb, x, hw + k, zero, dist_o, slot_o, nb_o, sv_o,
-                                  dv_o, s_val, alpha, wp)
-                    fw[u_o + zero] = 0.0
-                    fw[u_o + m1 + zero] = 0.0
+                        x = _target(targets, 2 * (n * n_targets + k), h, w, wp)
+                        t_s = sb + hw + k
+                        nbs, s_t, div = _slot_row(mb, sb, ti.max(x, wp + 1), zero, s_val, alpha,
+                                                  wp)
+                        nb0[t_s] = nbs[0]
+                        nb1[t_s] = nbs[1]
+                        nb2[t_s] = nbs[2]
+                        nb3[t_s] = nbs[3]
+                        sv[t_s] = s_t
+                        dv[t_s] = div
+                    ua[zero] = 0.0
+                    ub[zero] = 0.0
 
-                    # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc);
-                    # all values are >= +0.0, so _update's a + b + ... is the reference's 0 + a + b + ...
+                    # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc)
                     last = 0
                     k_chg = 0
                     for t in range(1, big_t):
-                        lo = iw[lvl_o + ti.max(k_chg - 1, 0)]
-                        hi = iw[lvl_o + ti.min(t, n_lvl)]
-                        src = u_o + ((t - 1) % 2) * m1
-                        dst = u_o + (t % 2) * m1
-                        for j in range(lo, hi):
-                            fw[dst + j] = _update(iw, fw, src, nb_o + 4 * j, fw[sv_o + j], fw[dv_o + j])
-                        last = t
+                        lo = sb + lvl[sb + ti.max(k_chg - 1, 0)]
+                        hi = sb + lvl[sb + ti.min(t, n_lvl)]
                         first = hi
-                        for j in range(lo, hi):
-                            if fw[dst + j] != fw[src + j]:
-                                first = j
-                                break
+                        if t % 2 == 1:
+                            first = _sweep(ua, ub, lo, hi)
+                        else:
+                            first = _sweep(ub, ua, lo, hi)
+                        last = t
                         if first == hi:
                             break  # a fixed point: u_T = ... = u_t
-                        k_chg = iw[ds_o + first]
+                        # k_chg: the level of slot first, at or above the window's lowest
+                        k_chg = ti.max(k_chg - 1, 0)
+                        while lvl[sb + k_chg + 1] <= first - sb:
+                            k_chg += 1
                     # sweep T at the targets, from u_{T-1} = u_last
-                    src = u_o + (last % 2) * m1
                     for k in range(n_targets):
-                        if targets[2 * (n * n_targets + k)] >= 0:
-                            t_s = hw + k
-                            vals[n * n_targets + k] = _update(iw, fw, src, nb_o + 4 * t_s,
-                                                              fw[sv_o + t_s], fw[dv_o + t_s])
+                        if _target(targets, 2 * (n * n_targets + k), h, w, wp) >= 0:
+                            t_s = sb + hw + k
+                            v = 0.0
+                            if last % 2 == 0:
+                                v = _value(ua, t_s)
+                            else:
+                                v = _value(ub, t_s)
+                            vals[n * n_targets + k] = v
 
-    _K["heat_at"] = _Launcher(heat_at_k, (A8, A8, A8, A32, A32, int, float, int, A8, A8, AF, int,
-                                          int, A8, A32, AF))
-    return _K
-
-
-_WORK = threading.local()
-
-
-def _workspace(n: int, h: int, w: int, k: int):
-    """Scratch arrays for ``n`` runs of ``h`` x ``w`` cells and ``k`` targets, kept between calls
-    of a thread (the kernels write every entry they read; runs use disjoint parts)."""
-    g = (h + 2) * (w + 2)
-    m1 = h * w + k + 1
-    got = getattr(_WORK, "arrays", None)
-    if got is None or got[0] < n or got[1] != (g, m1):
-        got = (n, (g, m1), np.empty(n * g, dtype=np.int8),
-               np.empty(n * _int_stride(g, m1), dtype=np.int32),
-               np.empty(n * _FLOATS_PER_SLOT * m1, dtype=np.float64))
-        _WORK.arrays = got
-    mk, iw, fw = got[2:]
-    return mk[:n * g], iw, fw
+    launch = _Launcher(heat_at_k, (A8, A8, A8, A32, A32, int, float, int, A8, A8, AF, int, int))
+    _K["heat_at"] = (cap_g, cap_s, launch, tree)
+    return launch
 
 
 def _i8(a) -> np.ndarray:
@@ -351,24 +389,21 @@ def heat_at(known, blocked, region, here, targets, alpha: float, iterations: int
     """
     if int(iterations) < 1:
         raise ValueError("iterations must be at least 1")
-    k = _build()
     known = _i8(known)
     n, h, w = known.shape
-    targets = np.array(targets, dtype=np.int32)  # a copy: rows outside the grid are set to -1
+    targets = np.ascontiguousarray(targets, dtype=np.int32)
     kk = targets.shape[1]
-    tr, tc = targets[..., 0], targets[..., 1]
-    targets[(tr < 0) | (tr >= h) | (tc < 0) | (tc >= w)] = -1
     here = np.ascontiguousarray(here, dtype=np.int32)
     act = np.ones(n, dtype=np.int8) if active is None else _i8(active).reshape(n)
-    hr, hc = here[:, 0], here[:, 1]
-    if np.any((act != 0) & ((hr < 0) | (hr >= h) | (hc < 0) | (hc >= w))):
-        raise ValueError("an active grid's 'here' lies outside the grid")
     vals = np.empty((n, kk), dtype=np.float64)
-    reach = np.empty(n, dtype=np.int8)
+    reach = np.zeros(n + 1, dtype=np.int8)  # reach[n]: an active grid's 'here' is off the grid
     if n:
         hw = h * w
-        mk, iw, fw = _workspace(n, h, w, kk)
-        k["heat_at"](known.reshape(-1), _i8(blocked).reshape(n * hw), _i8(region).reshape(n * hw),
-                     here.reshape(n * 2), targets.reshape(n * kk * 2), kk, float(alpha),
-                     int(iterations), act, reach, vals.reshape(-1), h, w, mk, iw, fw)
-    return vals, reach.astype(bool)
+        with _LOCK:
+            launch = _build(n * ((h + 2) * (w + 2) + 1), n * (hw + kk + 1))
+            launch(known.reshape(-1), _i8(blocked).reshape(n * hw), _i8(region).reshape(n * hw),
+                   here.reshape(n * 2), targets.reshape(n * kk * 2), kk, float(alpha),
+                   int(iterations), act, reach, vals.reshape(-1), h, w)
+        if reach[n]:
+            raise ValueError("an active grid's 'here' lies outside the grid")
+    return vals, reach[:n].view(np.bool_)
