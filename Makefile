@@ -1,5 +1,6 @@
 # The two quick-start commands: `make run` and `make test`. Both create .venv at the repo root when
-# it is missing and install every distribution of this repo with pinned third-party versions.
+# it is missing and install every distribution of this repo with pinned third-party versions, then
+# compile every kernel once into Taichi's cache (python -m mazex.core.warm).
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -15,6 +16,7 @@ $(STAMP): requirements.lock $(PYPROJECTS)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach d,$(DISTS),-e $(d))
+	$(PY) -m mazex.core.warm
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -51,12 +51,11 @@ def ensure_init(threads: int | None = None):
                     threads = _threads_from_env()
                 # fast_math off: f64 arithmetic exactly as written (bit-identical to the numpy
                 # references whatever LLVM decides to reorder). Taichi's advanced IR optimisation
-                # off by default: with it the fused whole-run kernel takes about two minutes to
-                # compile instead of about ten seconds, for no measurable gain in the runs
-                # (MAZEX_ADVANCED_OPT=1 turns it on; the small kernels of the step-by-step path
-                # run up to 2x faster with it)
+                # makes runs about 20% faster, but the fused whole-run kernel then takes about two
+                # minutes to compile (once: Taichi caches it; `make` does it after installing);
+                # MAZEX_ADVANCED_OPT=0 compiles it in about ten seconds
                 kwargs = dict(arch=ti.cpu, default_ip=ti.i32, default_fp=ti.f64, fast_math=False,
-                              advanced_optimization=os.environ.get("MAZEX_ADVANCED_OPT") == "1")
+                              advanced_optimization=os.environ.get("MAZEX_ADVANCED_OPT", "1") != "0")
                 if threads is not None:
                     kwargs["cpu_max_num_threads"] = threads
                 ti.init(**kwargs)

@@ -1,0 +1,38 @@
+"""Compile every kernel once, so that later processes load them from Taichi's offline cache.
+
+    python -m mazex.core.warm
+
+``make`` runs it after installing. The fused whole-run kernel takes a couple of minutes to compile
+on a small machine (``MAZEX_ADVANCED_OPT=0`` cuts that to about ten seconds for runs about 20%
+slower); every later process, each study worker included, loads it in seconds.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+def warm() -> float:
+    """Run a tiny batch of every built-in selector (both implementations of the model) and the
+    kernel benchmark's kernels; returns the seconds it took."""
+    from mazex.core import ExperimentConfig, ModelOptions, run_batch
+    from mazex.kernels import bench
+
+    t0 = time.perf_counter()
+    for selector in ("nf", "cu-mnm", "cu-jgr", "cu-bso", "cu-lvp", "hedac"):
+        for fused in (True, False):
+            run_batch(ExperimentConfig(selector=selector, agents=2, size=7, obstacle_prob=0.5,
+                                       options=ModelOptions(fused=fused)), [0])
+    bench.kernel_throughput(batches=(1,), repeats=1)
+    return time.perf_counter() - t0
+
+
+def main() -> int:
+    print("compiling the kernels once (cached by Taichi for later processes) ...", file=sys.stderr)
+    print(f"kernels ready in {warm():.0f} s", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
