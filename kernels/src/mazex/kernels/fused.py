@@ -30,7 +30,7 @@ import os
 
 import numpy as np
 
-from mazex.kernels.runtime import ensure_init
+from mazex.kernels.runtime import configured_threads, ensure_init
 
 #: selector kinds the fused goal update implements
 KINDS = {"nf": 0, "cu-mnm": 1, "cu-jgr": 2, "cu-lvp": 3, "cu-bso": 4}
@@ -66,8 +66,7 @@ def _build():
     ti = ensure_init()
     from mazex.kernels.ops import _Launcher
 
-    # no serialize=... loop config: one compiled variant whatever the thread count (each kernel
-    # is launched once a round or once a batch, so the thread pool's hand-off does not matter)
+    serial = (configured_threads() or os.cpu_count() or 1) == 1
     i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
     i16 = ti.types.ndarray(dtype=ti.i16, ndim=1)
     i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
@@ -950,6 +949,7 @@ def _build():
                       sortbuf: i32, ujgr: i64, memb: i32, served: i32, goal_known: i32,
                       n_agents: ti.i32, h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
             _goal_run(n, known, central, region, target, pos, goal, inr, active, rank, use_rank,
                 kind, lam, pi_r2, view_range, distinct, always, start_quirk, keep_central, dist,
@@ -963,6 +963,7 @@ def _build():
                 bits_per_pair: ti.i64, dist: i32, queue: i32, unk: u64, twos: u64, cunk: u64,
                 n_agents: ti.i32, h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
             _steps_run(n, known, central, truth, pos, goal, steps_off, moves, comm_bits, moved,
                 active, limit, reset_stuck, order, rank, use_rank, view_range, rng, bits_per_pair,
@@ -973,6 +974,7 @@ def _build():
                    active: i8, union: ti.i32, changed: i8, counts: i64, labels: i32, dist: i32,
                    queue: i32, n_agents: ti.i32, h: ti.i32, w: ti.i32):
         n_runs = counts.shape[0]
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
             _reassign_run(n, known, central, region, owner, target, pos, active, union, changed,
                 counts, labels, dist, queue, n_agents, h, w)
@@ -981,6 +983,7 @@ def _build():
     def ranks_k(region: i8, rank: i32, todo: i8, tabs: i32, ts: ti.i32, n_agents: ti.i32,
                 h: ti.i32, w: ti.i32):
         n_runs = todo.shape[0] // n_agents
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
             for a in range(n_agents):
                 if todo[n * n_agents + a] != 0:
@@ -1020,6 +1023,7 @@ def _build():
         pi_r2 = fp[1]
         # every round of every run: steps, then the end of the round (Engine.end_of_round)
         n_runs = active.shape[0]
+        ti.loop_config(serialize=serial)
         for n in range(n_runs):
             while active[n] != 0:
                 _steps_run(n, known, central, truth, pos, goal, steps_off, moves, comm_bits, moved,
