@@ -181,7 +181,8 @@ def run(
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
     frames = None
     phases: dict | None = {} if profile else None
-    warm_seconds = warm_up(config) if profile else 0.0
+    # kernels compiled or loaded first, so that compute_seconds is the run's own time
+    warm_seconds = warm_up(config)
     if animate is not None:
         from mazex.core.animate import run_animated
 
