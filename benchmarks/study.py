@@ -76,7 +76,7 @@ def main(argv=None) -> int:
     with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn"),
                              initializer=_init_worker, initargs=(selectors,)) as pool:
         warm = dict(pool.map(_ready, range(args.workers)))
-        print(f"worker start-up (imports, kernel compilation or cache), apart from the sweep: "
+        print("worker start-up (imports, kernel compilation or cache), apart from the sweep: "
               + ", ".join(f"{s:.1f} s" for s in warm.values()), file=sys.stderr)
         t0 = time.perf_counter()
         for sel, agents, p, sec, n, _ in pool.map(_cell, tasks):

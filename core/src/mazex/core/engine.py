@@ -28,7 +28,6 @@ from mazex.core.api import (
     MoveContext,
     Partitioner,
     first_rowmajor,
-    set_order_rank,
 )
 from mazex.core.errors import PluginError
 from mazex.kernels import group_merge, plan, sense
@@ -51,10 +50,12 @@ class ModelOptions:
         even if it already holds an unknown goal, and only served members' goals are withheld by the
         distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
         own pass on its second-best cell).
-    :param fused: run the goal update of a built-in frontier selector (nf, cu-mnm, cu-jgr, cu-lvp,
-        cu-bso) as one Taichi kernel launch per round (:mod:`mazex.kernels.fused`) instead of
-        calling its numpy ``select`` once per agent slot; the results are identical (tested), so
-        this only switches the implementation. Third-party selectors always take the numpy path.
+    :param fused: run the built-in plugins inside Taichi (:mod:`mazex.kernels.fused`): whole runs
+        in one launch with a built-in frontier selector, ``broadcast`` and ``voronoi`` or
+        ``none``; otherwise whatever is built in (a goal-mode selector's agent steps with
+        ``broadcast``, the built-in selectors' goal update, region reassignment) one launch a
+        round. The results are those of the step-by-step path (``False``) exactly (tested), so
+        this only switches the implementation. Third-party plugins always take the plugin calls.
     """
 
     view_range: int = 2
@@ -154,8 +155,8 @@ class Engine:
         pspec = partitioner.fused_spec() if options.fused else None
         self._loop = None
         if spec is not None and cspec is not None and pspec is not None and selector.idle_round_limit is None:
-            self._loop = RunLoop(spec["kind"], B, A, (H, W), spec.get("lambda", 0.0), self.R,
-                                 cspec["range"], cspec["bits_per_pair"], self.round_cap)
+            self._loop = RunLoop(self._fused, self._steps, self._reassign_k, self._set_ranks_k,
+                                 self.round_cap)
             self._loop_merge = bool(pspec["merge"])
 
     def _target_area(self) -> np.ndarray:
@@ -286,18 +287,23 @@ class Engine:
         self._tick("communication", t)
         return ok
 
+    def _move_rules(self) -> dict:
+        """The planning and anti-revisit settings of the fused agent steps: the revisit limit
+        (``None`` with one agent), whether "cannot move" resets the counts, and the trace order
+        (the flat order, or per-run ranks for ``path_order == "random"``)."""
+        random = self.selector.path_order == "random"
+        return dict(limit=self.options.revisit_limit if self.A > 1 else None,
+                    reset_stuck=self.options.revisit_limit is not None and self.A > 1,
+                    order=_order("durl" if random else self.selector.path_order),
+                    rank=self._path_ranks() if random else None)
+
     def fused_steps(self) -> np.ndarray:
         """Agent steps ``0 .. A-1`` of every active run in one kernel launch (see
         :mod:`mazex.kernels.fused`); returns ``(B,)`` bool, whether any agent moved."""
         s = self.s
         t = time.perf_counter()
-        random = self.selector.path_order == "random"
-        moved = self._steps(
-            s.known, s.central, s.truth, s.pos, s.goal, s.steps_off, s.moves, s.comm_bits, s.active,
-            limit=self.options.revisit_limit if self.A > 1 else None,
-            reset_stuck=self.options.revisit_limit is not None and self.A > 1,
-            order=_order("durl" if random else self.selector.path_order),
-            rank=self._path_ranks() if random else None)
+        moved = self._steps(s.known, s.central, s.truth, s.pos, s.goal, s.steps_off, s.moves,
+                            s.comm_bits, s.active, **self._move_rules())
         self._tick("agent steps", t)
         return moved
 
@@ -308,13 +314,11 @@ class Engine:
         t0 = time.perf_counter()
         act = s.active.copy()
         start_rounds = s.rounds.copy()  # 0: the loop starts right after start()
-        random = self.selector.path_order == "random"
+        rules = self._move_rules()
+        rules["prank"] = rules.pop("rank")
         curve = self._loop(
             s, self.target, self.target_cells, self._set_ranks() if self._fused_set_order else None,
-            limit=self.options.revisit_limit if self.A > 1 else None,
-            reset_stuck=self.options.revisit_limit is not None and self.A > 1,
-            order=_order("durl" if random else self.selector.path_order),
-            prank=self._path_ranks() if random else None, merge=self._loop_merge,
+            **rules, merge=self._loop_merge,
             union=bool(self.selector.region_union), stop_when_idle=self.options.stop_when_idle,
             round_cap=self.round_cap, distinct=bool(self.selector.distinct_goals),
             always=bool(self.selector.reselect_every_round),
@@ -338,9 +342,8 @@ class Engine:
         central map's known cells of the target area (else ``None``)."""
         s = self.s
         if self._reassign_k is not None:
-            _, counts = self._reassign_k(s.known, s.central, s.region, s.owner, self.target, s.pos,
-                                         active, union=bool(self.selector.region_union))
-            return counts
+            return self._reassign_k(s.known, s.central, s.region, s.owner, self.target, s.pos,
+                                    active, union=bool(self.selector.region_union))
         labels = None  # the label map of the regions as they were before any reassignment
         central_unknown = (s.central == UNKNOWN) & self.target
         for i in range(self.A):

@@ -1143,20 +1143,16 @@ class GoalUpdate:
         ``(B, A, H, W)`` int32 tie ranks (lowest wins), or ``None`` for row-major ties."""
         k = _build()
         b, a, h, w = self.shape
-        for name, arr, dt in (("known", known, np.int8), ("goal", goal, np.int32)):
-            if arr.dtype != dt or not arr.flags.c_contiguous:
-                raise TypeError(f"{name} must be a C-contiguous {np.dtype(dt).name} array (updated in place)")
-        flat = lambda x, dt: np.ascontiguousarray(x, dtype=dt).reshape(-1)  # noqa: E731
-        rk = self._none if rank is None else flat(rank, np.int32)
+        _inplace(known=(known, np.int8), goal=(goal, np.int32))
+        rk = self._none if rank is None else _flat(rank, np.int32)
         k["goal_update"](
-            known.reshape(-1), flat(central, np.int8), flat(region, np.int8), flat(target, np.int8),
-            flat(pos, np.int32), goal.reshape(-1), flat(in_range, np.int8), flat(active, np.int8),
+            known.reshape(-1), _flat(central, np.int8), _flat(region, np.int8), _flat(target, np.int8),
+            _flat(pos, np.int32), goal.reshape(-1), _flat(in_range, np.int8), _flat(active, np.int8),
             rk, int(rank is not None), self.kind, self.lam, self.pi_r2, self.view_range,
             int(distinct), int(always), int(start_quirk), int(keep_central),
             self.dist, self.queue, self.taken, self.unex, self.ustamp, self.passno, self.cost,
             self.pcount, self.cmap, self.cmap_ok, self.cvalid, self.pmemb, self.sortbuf,
-            self.ujgr, self.memb,
-            self.served, self.goal_known, a, h, w)
+            self.ujgr, self.memb, self.served, self.goal_known, a, h, w)
 
 
 class AgentSteps:
@@ -1194,16 +1190,13 @@ class AgentSteps:
         ``None``."""
         k = _build()
         b, a, h, w = self.shape
-        for name, arr, dt in (("known", known, np.int8), ("central", central, np.int8),
-                              ("pos", pos, np.int32), ("steps_off", steps_off, np.int32),
-                              ("moves", moves, np.int64), ("comm_bits", comm_bits, np.int64)):
-            if arr.dtype != dt or not arr.flags.c_contiguous:
-                raise TypeError(f"{name} must be a C-contiguous {np.dtype(dt).name} array (updated in place)")
-        flat = lambda x, dt: np.ascontiguousarray(x, dtype=dt).reshape(-1)  # noqa: E731
-        k["steps"](known.reshape(-1), central.reshape(-1), flat(truth, np.int8), pos.reshape(-1),
-                   flat(goal, np.int32), steps_off.reshape(-1), moves.reshape(-1), comm_bits,
-                   self.moved, flat(active, np.int8), -1 if limit is None else int(limit),
-                   int(reset_stuck), order, self._none if rank is None else flat(rank, np.int32),
+        _inplace(known=(known, np.int8), central=(central, np.int8), pos=(pos, np.int32),
+                 steps_off=(steps_off, np.int32), moves=(moves, np.int64),
+                 comm_bits=(comm_bits, np.int64))
+        k["steps"](known.reshape(-1), central.reshape(-1), _flat(truth, np.int8), pos.reshape(-1),
+                   _flat(goal, np.int32), steps_off.reshape(-1), moves.reshape(-1), comm_bits,
+                   self.moved, _flat(active, np.int8), -1 if limit is None else int(limit),
+                   int(reset_stuck), order, self._none if rank is None else _flat(rank, np.int32),
                    int(rank is not None), self.view_range, self.comm_range, self.bits_per_pair,
                    self.dist, self.queue, self.unk, self.twos, self.cunk, a, h, w)
         return self.moved.astype(bool)
@@ -1211,8 +1204,8 @@ class AgentSteps:
 
 class Reassign:
     """Scratch space and the call: :meth:`__call__` reassigns regions in place (``region`` a
-    C-contiguous ``(B, A, H, W)`` bool array) and returns ``(changed (B, A) bool, counts (B,)
-    int64)``: whose region changed, and each run's central known cells in the target area."""
+    C-contiguous ``(B, A, H, W)`` bool array) and returns ``(B,)`` int64, each run's central known
+    cells in the target area. (Which regions changed, ``changed``, is for :class:`RunLoop`.)"""
 
     def __init__(self, batch: int, agents: int, shape: tuple[int, int]):
         h, w = shape
@@ -1226,14 +1219,12 @@ class Reassign:
     def __call__(self, known, central, region, owner, target, pos, active, *, union: bool):
         k = _build()
         b, a, h, w = self.shape
-        if region.dtype != np.bool_ or not region.flags.c_contiguous:
-            raise TypeError("region must be a C-contiguous bool array (it is updated in place)")
-        flat = lambda x, dt: np.ascontiguousarray(x, dtype=dt).reshape(-1)  # noqa: E731
-        k["reassign"](flat(known, np.int8), flat(central, np.int8), region.reshape(-1).view(np.int8),
-                      flat(owner, np.int16), flat(target, np.int8), flat(pos, np.int32),
-                      flat(active, np.int8), int(union), self.changed, self.counts, self.labels,
+        _inplace(region=(region, np.bool_))
+        k["reassign"](_flat(known, np.int8), _flat(central, np.int8), region.reshape(-1).view(np.int8),
+                      _flat(owner, np.int16), _flat(target, np.int8), _flat(pos, np.int32),
+                      _flat(active, np.int8), int(union), self.changed, self.counts, self.labels,
                       self.dist, self.queue, a, h, w)
-        return self.changed.reshape(b, a).astype(bool), self.counts.copy()
+        return self.counts.copy()
 
 
 class SetRanks:
@@ -1269,18 +1260,17 @@ class RunLoop:
     partitioner: :meth:`__call__` advances the state arrays in place to the end of every run and
     returns ``(B, cap)`` int32, the central map's known target cells after each round.
 
+    It runs the kernels of the per-round parts it is given (and uses their scratch space).
+
     :param cap: the round cap (the longest run).
     """
 
-    def __init__(self, kind: str, batch: int, agents: int, shape: tuple[int, int], lam: float,
-                 view_range: int, comm_range: int, bits_per_pair: int, cap: int):
-        h, w = shape
+    def __init__(self, goal: GoalUpdate, steps: AgentSteps, reassign: Reassign, ranks: SetRanks,
+                 cap: int):
+        batch, agents, h, w = goal.shape
         hw = h * w
-        self.goal = GoalUpdate(kind, batch, agents, shape, lam, view_range)
-        self.steps = AgentSteps(batch, agents, shape, view_range, comm_range, bits_per_pair)
-        self.reassign = Reassign(batch, agents, shape)
-        self.ranks = SetRanks(batch, agents, shape)
-        self.shape = (batch, agents, h, w)
+        self.goal, self.steps, self.reassign, self.ranks = goal, steps, reassign, ranks
+        self.shape = goal.shape
         self.cap = int(cap)
         self.curve = np.zeros(batch * self.cap, dtype=np.int32)
         self.inr = np.empty(batch * agents * agents, dtype=np.int8)
