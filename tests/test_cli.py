@@ -111,8 +111,10 @@ def test_profile_reports_every_phase_for_a_batch():
     plain = invoke("run", "--selector", "nf", "--size", "11", "--agents", "2", "--json", "--no-fused")
     strip = lambda out: {k: v for k, v in json.loads(out).items() if k not in ("compute_seconds", "exploration_time")}  # noqa: E731
     assert strip(fused.stdout) == strip(plain.stdout)
-    r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile")
+    r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile", "--no-fused")
     assert r.exit_code == 0 and "heat field" in r.stdout
+    r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile")
+    assert r.exit_code == 0 and "whole rounds (fused)" in r.stdout
     assert invoke("run", "--batch", "2").exit_code == 2
 
 

@@ -1,8 +1,9 @@
-"""The fused goal update (one kernel launch a round) gives exactly the numpy path's runs.
+"""The fused kernels (whole runs in one launch) give exactly the numpy path's runs.
 
-``ModelOptions(fused=False)`` makes the engine call each selector's numpy ``select`` per agent slot
-(the reference path); the default runs :mod:`mazex.kernels.fused`. Whole runs must agree in every
-metric, the coverage curve included, for every built-in frontier selector and parameter setting.
+``ModelOptions(fused=False)`` makes the engine call each selector's numpy ``select`` (or hedac's
+``next_cells``) per agent (the reference path); the default runs :mod:`mazex.kernels.fused`.
+Whole runs must agree in every metric, the coverage curve included, for every built-in selector
+and parameter setting.
 """
 
 from pathlib import Path
@@ -28,6 +29,10 @@ CASES = [
     ("cu-bso", {}),
     ("cu-bso", {"tie_order": "row-major"}),
     ("nf", {"partitioner": "none"}),
+    ("hedac", {}),
+    ("hedac", {"anti_collision": "false", "tie_order": "row-major"}),
+    ("hedac", {"alpha": "2.5", "iterations": "7"}),
+    ("hedac", {"partitioner": "none"}),
 ]
 
 
@@ -57,7 +62,7 @@ def test_fused_runs_equal_numpy_runs(selector, params):
 
 def test_fused_on_a_real_map_with_a_start_quirk_off():
     spec = load_map(str(ROOT / "examples" / "maps" / "warehouse.map"))
-    for selector in ("cu-lvp", "cu-bso", "cu-mnm"):
+    for selector in ("cu-lvp", "cu-bso", "cu-mnm", "hedac"):
         config = ExperimentConfig(selector=selector, agents=4, options=ModelOptions(start_reselect=False))
         fused, plain = _pair(config, [0, 1], runner=lambda c, s: run_map(c, spec, s))
         assert fused == plain, selector
@@ -151,7 +156,8 @@ def test_whole_runs_in_one_launch_only_for_builtin_models(registry):
                       ModelOptions(**options))
 
     assert engine()._loop is not None and engine(partitioner="none")._loop is not None
-    assert engine(fused=False)._loop is None and engine("hedac")._loop is None
+    assert engine(fused=False)._loop is None and engine("hedac", fused=False)._loop is None
+    assert engine("hedac")._loop is not None and engine("hedac", revisit_limit=None)._loop is not None
     loop, hooked = engine(), engine()
     rounds = []
     a = loop.run()
@@ -160,3 +166,36 @@ def test_whole_runs_in_one_launch_only_for_builtin_models(registry):
     for name in ("known", "central", "pos", "goal", "region", "moves", "comm_bits", "rounds"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert [list(c) for c in a.coverage] == [list(c) for c in b.coverage]
+
+
+def test_hedac_whole_runs_only_for_its_own_step_and_grids_that_fit(registry, monkeypatch):
+    from mazex.core.engine import Engine
+    from mazex.kernels import fused as fused_mod
+
+    hedac_cls = type(registry.create("selector", "hedac"))
+
+    class Mine(hedac_cls):
+        def next_cells(self, ctx):
+            return super().next_cells(ctx)
+
+    assert hedac_cls().fused_spec() == {"kind": "hedac", "tie_order": "set", "alpha": 10.0,
+                                        "iterations": 100, "anti_collision": True}
+    assert Mine().fused_spec() is None
+    truth = np.ones((2, 9, 9), dtype=np.int8)
+    truth[:, 1:8, 1:8] = 0
+    truth[1, 4, 2:7] = 1
+    starts = np.array([[[1, 1], [7, 7]], [[1, 7], [7, 1]]], dtype=np.int32)
+
+    def engine(selector):
+        return Engine(truth, starts, selector, registry.create("partitioner", "voronoi"),
+                      registry.create("comm", "broadcast"))
+
+    whole, own = engine(hedac_cls()), engine(Mine())
+    assert whole._loop is not None and own._loop is None
+    monkeypatch.setattr(fused_mod, "HEAT_SLOT", 9 * 9)  # too small a scratch part: step by step
+    assert engine(hedac_cls())._loop is None
+    a, b = whole.run(), own.run()
+    for name in ("known", "central", "pos", "region", "steps_off", "moves", "comm_bits", "rounds",
+                 "idle_rounds", "completed"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert np.array_equal(np.array(a.coverage), np.array(b.coverage), equal_nan=True)

@@ -5,7 +5,7 @@ against its former full-field implementation, on random maps and on whole runs."
 import numpy as np
 import pytest
 
-from mazex.core import AGENT, UNKNOWN, WALL, ExperimentConfig, MoveContext, run_batch
+from mazex.core import AGENT, UNKNOWN, WALL, ExperimentConfig, ModelOptions, MoveContext, run_batch
 from mazex.core.api import Kernels, first_by_order
 from mazex.kernels import heat_field
 from mazex.kernels import reference as ref
@@ -256,7 +256,9 @@ def test_hedac_choices_match_full_field_over_whole_runs(agents, obstacle_prob, p
 
         sel.next_cells = checked
 
+    # the step-by-step path, which calls next_cells (the whole-run kernel is checked against it
+    # in test_fused.py)
     config = ExperimentConfig(selector="hedac", agents=agents, size=13, obstacle_prob=obstacle_prob,
-                              selector_params=params)
+                              selector_params=params, options=ModelOptions(fused=False))
     rows = run_batch(config, [3, 4, 5], engine_hook=hook)
     assert len(rows) == 3 and sum(calls) > 50

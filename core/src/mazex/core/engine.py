@@ -31,7 +31,7 @@ from mazex.core.api import (
 )
 from mazex.core.errors import PluginError
 from mazex.kernels import group_merge, plan, sense
-from mazex.kernels.fused import AgentSteps, GoalUpdate, Reassign, RunLoop, SetRanks
+from mazex.kernels.fused import AgentSteps, GoalUpdate, HedacLoop, Reassign, RunLoop, SetRanks
 from mazex.kernels.ops import _order
 
 _BIG = np.iinfo(np.int32).max
@@ -51,8 +51,8 @@ class ModelOptions:
         distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
         own pass on its second-best cell).
     :param fused: run the built-in plugins inside Taichi (:mod:`mazex.kernels.fused`): whole runs
-        in one launch with a built-in frontier selector, ``broadcast`` and ``voronoi`` or
-        ``none``; otherwise whatever is built in (a goal-mode selector's agent steps with
+        in one launch with a built-in selector (``hedac`` on grids up to about 179 x 179),
+        ``broadcast`` and ``voronoi`` or ``none``; otherwise whatever is built in (a goal-mode selector's agent steps with
         ``broadcast``, the built-in selectors' goal update, region reassignment) one launch a
         round. The results are those of the step-by-step path (``False``) exactly (tested), so
         this only switches the implementation. Third-party plugins always take the plugin calls.
@@ -158,6 +158,22 @@ class Engine:
             self._loop = RunLoop(self._fused, self._steps, self._reassign_k, self._set_ranks_k,
                                  self.round_cap)
             self._loop_merge = bool(pspec["merge"])
+        # hedac's whole runs in one launch, likewise (its agent steps with the exchange inside)
+        self._hspec = None
+        if options.fused and selector.mode == "move" and pspec is not None and HedacLoop.fits((H, W)):
+            hspec = selector.fused_spec()
+            cspec = comm.fused_spec()
+            if hspec is not None and hspec.get("kind") == "hedac" and cspec is not None:
+                self._hspec = hspec
+                self._fused_set_order = hspec["tie_order"] == "set"
+                self._rank = np.zeros((B, A, H, W), dtype=np.int32)
+                self._rank_region = None
+                self._set_ranks_k = SetRanks(B, A, (H, W))
+                steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
+                self._loop = HedacLoop(steps, self._reassign_k, self._set_ranks_k, self.round_cap,
+                                       alpha=hspec["alpha"], iterations=hspec["iterations"],
+                                       anti_collision=hspec["anti_collision"])
+                self._loop_merge = bool(pspec["merge"])
 
     def _target_area(self) -> np.ndarray:
         """``(B, H, W)`` the interior cells a run must know to complete: the free cells reachable
@@ -315,14 +331,19 @@ class Engine:
         act = s.active.copy()
         start_rounds = s.rounds.copy()  # 0: the loop starts right after start()
         rules = self._move_rules()
-        rules["prank"] = rules.pop("rank")
-        curve = self._loop(
-            s, self.target, self.target_cells, self._set_ranks() if self._fused_set_order else None,
-            **rules, merge=self._loop_merge,
-            union=bool(self.selector.region_union), stop_when_idle=self.options.stop_when_idle,
-            round_cap=self.round_cap, distinct=bool(self.selector.distinct_goals),
-            always=bool(self.selector.reselect_every_round),
-            keep_central=self.selector.keep_goal_map == "central")
+        ranks = self._set_ranks() if self._fused_set_order else None
+        common = dict(merge=self._loop_merge, union=bool(self.selector.region_union),
+                      stop_when_idle=self.options.stop_when_idle, round_cap=self.round_cap)
+        if self._hspec is not None:
+            curve = self._loop(s, self.target, self.target_cells, ranks, limit=rules["limit"],
+                               reset_stuck=rules["reset_stuck"],
+                               idle_limit=self.selector.idle_round_limit, **common)
+        else:
+            rules["prank"] = rules.pop("rank")
+            curve = self._loop(s, self.target, self.target_cells, ranks, **rules, **common,
+                               distinct=bool(self.selector.distinct_goals),
+                               always=bool(self.selector.reselect_every_round),
+                               keep_central=self.selector.keep_goal_map == "central")
         self._rank_region = None  # the kernel kept the ranks; recompute if asked again
         elapsed = time.perf_counter() - t0
         if self.profile is not None:

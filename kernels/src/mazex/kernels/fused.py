@@ -16,6 +16,9 @@ agents in order:
 - :class:`Reassign`: region reassignment (SPEC 6) and the central known count, one launch.
 - :class:`RunLoop`: every round of every run to its end in one launch: the agent steps, voronoi's
   region merge, reassignment, the tie ranks of changed regions and the goal update.
+- :class:`HedacLoop`: the same for the ``hedac`` selector, whose agent steps choose the next cell
+  by the heat at the movable neighbours (:func:`mazex.kernels.heat_cone.heat_funcs`, bit for bit
+  the full field's values there) or its nearest-frontier fallback, and which has no goal update.
 
 The tie order ``set`` is CPython's iteration order of ``set(row-major list of (row, col)
 tuples)``, the reference's region lists; :func:`_ranks_run` builds it the way CPython 3.11's
@@ -50,6 +53,11 @@ _H_LEN2 = _signed(2 ^ (_XXP5 ^ 3527539))  # the length term of a 2-tuple
 
 _K: dict = {}
 
+#: hedac's whole-run kernel holds each run's heat scratch in a part of this many grid entries:
+#: grids up to (H + 2) * (W + 2) + 1 <= HEAT_SLOT cells (about 179 x 179); larger ones take the
+#: step-by-step path
+HEAT_SLOT = 1 << 15
+
 
 def set_table_size(cells: int) -> int:
     """The largest table CPython's ``set`` reaches holding ``cells`` entries: the smallest power of
@@ -66,7 +74,14 @@ def _build():
     ti = ensure_init()
     from mazex.kernels.ops import _Launcher
 
+    from mazex.kernels.heat_cone import heat_funcs
+
     serial = (configured_threads() or os.cpu_count() or 1) == 1
+    # hedac's heat scratch (Taichi fields, see mazex.kernels.heat_cone): one part per run being
+    # worked on at once, so one per thread, each taken from a pool for a whole run
+    n_slots = 1 if serial else (configured_threads() or os.cpu_count() or 1)
+    heat_one, _ = heat_funcs(n_slots * HEAT_SLOT, n_slots * HEAT_SLOT)
+    slot_busy = ti.field(ti.i32, shape=n_slots)
     i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
     i16 = ti.types.ndarray(dtype=ti.i16, ndim=1)
     i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
@@ -607,131 +622,159 @@ def _build():
                 served[mb + i] = 1
 
     @ti.func
+    def _bits_run(n, known: ti.template(), central: ti.template(), unk: ti.template(),
+                  twos: ti.template(), cunk: ti.template(), n_agents, h, w):
+        # the bitsets of run n's maps, as they are now
+        hw = h * w
+        nw = (hw + 63) >> 6
+        nb = n * n_agents * hw
+        ub = n * n_agents * nw
+        cb = n * nw
+        for a in range(n_agents):
+            for k in range(nw):
+                unk[ub + a * nw + k] = ti.u64(0)
+                twos[ub + a * nw + k] = ti.u64(0)
+            for x in range(hw):
+                v = known[nb + a * hw + x]
+                if v == -1:
+                    unk[ub + a * nw + (x >> 6)] |= _bit(x)
+                elif v == 2:
+                    twos[ub + a * nw + (x >> 6)] |= _bit(x)
+        for k in range(nw):
+            cunk[cb + k] = ti.u64(0)
+        for x in range(hw):
+            if central[n * hw + x] == -1:
+                cunk[cb + (x >> 6)] |= _bit(x)
+
+    @ti.func
+    def _act_run(n, i, nr, nc, known: ti.template(), central: ti.template(), truth: ti.template(),
+                 pos: ti.template(), steps_off: ti.template(), moves: ti.template(),
+                 comm_bits: ti.template(), reset_stuck, view_range, rng, bits_per_pair,
+                 unk: ti.template(), twos: ti.template(), cunk: ti.template(), n_agents, h, w):
+        # the rest of agent i's step once its next cell (nr, nc) is chosen (SPEC 4): move, sense,
+        # broadcast exchange, push; returns 1 when it moved. The bitsets (_bits_run) are kept
+        # equal to the maps.
+        hw = h * w
+        nw = (hw + 63) >> 6
+        nb = n * n_agents * hw
+        pb = n * n_agents * 2
+        ub = n * n_agents * nw
+        db = n * hw
+        cb = n * nw
+        ka = nb + i * hw
+        ua = ub + i * nw
+        sr = pos[pb + 2 * i]
+        sc = pos[pb + 2 * i + 1]
+        moved = 0
+        if nr != sr or nc != sc:
+            occupied = 0
+            for j in range(n_agents):
+                if j != i and pos[pb + 2 * j] == nr and pos[pb + 2 * j + 1] == nc:
+                    occupied = 1
+            if occupied == 0 and truth[db + nr * w + nc] != 1:
+                steps_off[ka + sr * w + sc] += 1
+                pos[pb + 2 * i] = nr
+                pos[pb + 2 * i + 1] = nc
+                moves[n * n_agents + i] += 1
+                moved = 1
+        elif reset_stuck != 0:
+            # "cannot move" (no step): the anti-revisit counts start again
+            for x in range(hw):
+                steps_off[ka + x] = 0
+        # -- sense: own cell free, 8 rays of view_range cells, a wall ends a ray
+        r0 = pos[pb + 2 * i]
+        c0 = pos[pb + 2 * i + 1]
+        _set(known, unk, twos, ka, ua, r0 * w + c0, 0)
+        for d in ti.static(range(8)):
+            dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+            dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+            for k in range(1, view_range + 1):
+                rr = r0 + k * dr
+                cc = c0 + k * dc
+                if not (0 <= rr < h and 0 <= cc < w):
+                    break
+                v = ti.cast(truth[db + rr * w + cc], ti.i32)
+                _set(known, unk, twos, ka, ua, rr * w + cc, v)
+                if v == 1:
+                    break
+        # -- the broadcast exchange: marks forgotten, own cells marked, then every
+        # ordered pair in range, a copying b's values into its unknown cells
+        for a in range(n_agents):
+            kb = nb + a * hw
+            ua2 = ub + a * nw
+            for k in range(nw):
+                t = twos[ua2 + k]
+                twos[ua2 + k] = ti.u64(0)
+                while t != 0:
+                    low, j = _low_bit(t)
+                    t ^= low
+                    known[kb + k * 64 + j] = ti.cast(0, ti.i8)
+            _set(known, unk, twos, kb, ua2, pos[pb + 2 * a] * w + pos[pb + 2 * a + 1], 2)
+        count = 0
+        for a in range(n_agents):
+            ar = pos[pb + 2 * a]
+            ac = pos[pb + 2 * a + 1]
+            kx = nb + a * hw
+            ux = ub + a * nw
+            for b in range(n_agents):
+                if a != b:
+                    br = pos[pb + 2 * b]
+                    bc = pos[pb + 2 * b + 1]
+                    if ti.abs(ar - br) + ti.abs(ac - bc) <= rng:
+                        ky = nb + b * hw
+                        uy = ub + b * nw
+                        for k in range(nw):
+                            gain = unk[ux + k] & ~unk[uy + k]
+                            if gain != 0:
+                                unk[ux + k] ^= gain
+                                twos[ux + k] |= gain & twos[uy + k]
+                                while gain != 0:
+                                    low, j = _low_bit(gain)
+                                    gain ^= low
+                                    known[kx + k * 64 + j] = known[ky + k * 64 + j]
+                        _set(known, unk, twos, kx, ux, ar * w + ac, 2)
+                        _set(known, unk, twos, kx, ux, br * w + bc, 2)
+                        count += 1
+        comm_bits[n] += ti.cast(count, ti.i64) * bits_per_pair
+        # -- push: the central map takes the agent's known values where it has none
+        # (agent marks as free)
+        for k in range(nw):
+            take = cunk[cb + k] & ~unk[ua + k]
+            if take != 0:
+                cunk[cb + k] ^= take
+                while take != 0:
+                    low, j = _low_bit(take)
+                    take ^= low
+                    v = known[ka + k * 64 + j]
+                    if v == 2:
+                        v = ti.cast(0, ti.i8)
+                    central[db + k * 64 + j] = v
+        return moved
+
+    @ti.func
     def _steps_run(n, known: ti.template(), central: ti.template(), truth: ti.template(),
         pos: ti.template(), goal: ti.template(), steps_off: ti.template(), moves: ti.template(),
         comm_bits: ti.template(), moved: ti.template(), active: ti.template(), limit, reset_stuck,
         order: ti.template(), rank: ti.template(), use_rank, view_range, rng, bits_per_pair,
         dist: ti.template(), queue: ti.template(), unk: ti.template(), twos: ti.template(),
         cunk: ti.template(), n_agents, h, w):
+        # the A agent steps of a goal-mode round: plan towards the goal, then _act_run
         hw = h * w
-        nw = (hw + 63) >> 6
         moved[n] = ti.cast(0, ti.i8)
         if active[n] != 0:
             nb = n * n_agents * hw
             pb = n * n_agents * 2
-            ub = n * n_agents * nw
             db = n * hw
             qb = n * (hw + 1)
-            cb = n * nw
-            # the bitsets of this run's maps, as they are now
-            for a in range(n_agents):
-                for k in range(nw):
-                    unk[ub + a * nw + k] = ti.u64(0)
-                    twos[ub + a * nw + k] = ti.u64(0)
-                for x in range(hw):
-                    v = known[nb + a * hw + x]
-                    if v == -1:
-                        unk[ub + a * nw + (x >> 6)] |= _bit(x)
-                    elif v == 2:
-                        twos[ub + a * nw + (x >> 6)] |= _bit(x)
-            for k in range(nw):
-                cunk[cb + k] = ti.u64(0)
-            for x in range(hw):
-                if central[db + x] == -1:
-                    cunk[cb + (x >> 6)] |= _bit(x)
+            _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
             any_moved = 0
             for i in range(n_agents):
-                ka = nb + i * hw
-                ua = ub + i * nw
-                sr = pos[pb + 2 * i]
-                sc = pos[pb + 2 * i + 1]
-                # -- plan and move
-                nr, nc = _plan(known, ka, steps_off, limit, dist, db, queue, qb, sr, sc,
-                               goal[pb + 2 * i], goal[pb + 2 * i + 1], order, rank, db,
-                               use_rank, h, w)
-                if nr != sr or nc != sc:
-                    occupied = 0
-                    for j in range(n_agents):
-                        if j != i and pos[pb + 2 * j] == nr and pos[pb + 2 * j + 1] == nc:
-                            occupied = 1
-                    if occupied == 0 and truth[db + nr * w + nc] != 1:
-                        steps_off[ka + sr * w + sc] += 1
-                        pos[pb + 2 * i] = nr
-                        pos[pb + 2 * i + 1] = nc
-                        moves[n * n_agents + i] += 1
-                        any_moved = 1
-                elif reset_stuck != 0:
-                    # "cannot move" (no step): the anti-revisit counts start again
-                    for x in range(hw):
-                        steps_off[ka + x] = 0
-                # -- sense: own cell free, 8 rays of view_range cells, a wall ends a ray
-                r0 = pos[pb + 2 * i]
-                c0 = pos[pb + 2 * i + 1]
-                _set(known, unk, twos, ka, ua, r0 * w + c0, 0)
-                for d in ti.static(range(8)):
-                    dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
-                    dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
-                    for k in range(1, view_range + 1):
-                        rr = r0 + k * dr
-                        cc = c0 + k * dc
-                        if not (0 <= rr < h and 0 <= cc < w):
-                            break
-                        v = ti.cast(truth[db + rr * w + cc], ti.i32)
-                        _set(known, unk, twos, ka, ua, rr * w + cc, v)
-                        if v == 1:
-                            break
-                # -- the broadcast exchange: marks forgotten, own cells marked, then every
-                # ordered pair in range, a copying b's values into its unknown cells
-                for a in range(n_agents):
-                    kb = nb + a * hw
-                    ua2 = ub + a * nw
-                    for k in range(nw):
-                        t = twos[ua2 + k]
-                        twos[ua2 + k] = ti.u64(0)
-                        while t != 0:
-                            low, j = _low_bit(t)
-                            t ^= low
-                            known[kb + k * 64 + j] = ti.cast(0, ti.i8)
-                    _set(known, unk, twos, kb, ua2, pos[pb + 2 * a] * w + pos[pb + 2 * a + 1], 2)
-                count = 0
-                for a in range(n_agents):
-                    ar = pos[pb + 2 * a]
-                    ac = pos[pb + 2 * a + 1]
-                    kx = nb + a * hw
-                    ux = ub + a * nw
-                    for b in range(n_agents):
-                        if a != b:
-                            br = pos[pb + 2 * b]
-                            bc = pos[pb + 2 * b + 1]
-                            if ti.abs(ar - br) + ti.abs(ac - bc) <= rng:
-                                ky = nb + b * hw
-                                uy = ub + b * nw
-                                for k in range(nw):
-                                    gain = unk[ux + k] & ~unk[uy + k]
-                                    if gain != 0:
-                                        unk[ux + k] ^= gain
-                                        twos[ux + k] |= gain & twos[uy + k]
-                                        while gain != 0:
-                                            low, j = _low_bit(gain)
-                                            gain ^= low
-                                            known[kx + k * 64 + j] = known[ky + k * 64 + j]
-                                _set(known, unk, twos, kx, ux, ar * w + ac, 2)
-                                _set(known, unk, twos, kx, ux, br * w + bc, 2)
-                                count += 1
-                comm_bits[n] += ti.cast(count, ti.i64) * bits_per_pair
-                # -- push: the central map takes the agent's known values where it has none
-                # (agent marks as free)
-                for k in range(nw):
-                    take = cunk[cb + k] & ~unk[ua + k]
-                    if take != 0:
-                        cunk[cb + k] ^= take
-                        while take != 0:
-                            low, j = _low_bit(take)
-                            take ^= low
-                            v = known[ka + k * 64 + j]
-                            if v == 2:
-                                v = ti.cast(0, ti.i8)
-                            central[db + k * 64 + j] = v
+                nr, nc = _plan(known, nb + i * hw, steps_off, limit, dist, db, queue, qb,
+                               pos[pb + 2 * i], pos[pb + 2 * i + 1], goal[pb + 2 * i],
+                               goal[pb + 2 * i + 1], order, rank, db, use_rank, h, w)
+                any_moved |= _act_run(n, i, nr, nc, known, central, truth, pos, steps_off, moves,
+                                      comm_bits, reset_stuck, view_range, rng, bits_per_pair, unk,
+                                      twos, cunk, n_agents, h, w)
             moved[n] = ti.cast(any_moved, ti.i8)
 
     @ti.func
@@ -938,6 +981,155 @@ def _build():
                 rank[rb + e] = idx
                 idx += 1
 
+    @ti.func
+    def _hedac_fallback(n, i, known: ti.template(), ka, steps_off: ti.template(), thr,
+                        region: ti.template(), pos: ti.template(), hgoal: ti.template(),
+                        rank: ti.template(), use_rank, dist: ti.template(), db,
+                        queue: ti.template(), qb, n_agents, h, w):
+        # hedac's fallback (its _fallback) on the agent's own map (blocked cells as walls): keep
+        # the goal while it is unknown there, else the nearest unknown cell of the region
+        # (ties: rank or row-major; none: the agent's cell); returns the first step of the path
+        # traced back from the goal (order down, up, right, left), (-1, -1) when there is none
+        hw = h * w
+        gs = (n * n_agents + i) * 2
+        pb = n * n_agents * 2
+        sr = pos[pb + 2 * i]
+        sc = pos[pb + 2 * i + 1]
+        gr = hgoal[gs]
+        gc = hgoal[gs + 1]
+        keep = 0
+        if gr >= 0:
+            x = gr * w + gc
+            if known[ka + x] == -1 and steps_off[ka + x] <= thr:
+                keep = 1
+        # BFS on the own map (unknown and free cells pass), stopped once the kept goal is
+        # found, or before the nearest candidates' level is expanded: the distances of every
+        # cell up to that level are then final, which is all the trace-back reads
+        for x in range(hw):
+            dist[db + x] = -1
+        s0 = sr * w + sc
+        dist[db + s0] = 0
+        queue[qb] = s0
+        dmin = big
+        if keep == 0 and known[ka + s0] == -1 and steps_off[ka + s0] <= thr and region[ka + s0] != 0:
+            dmin = 0
+        head = 0
+        tail = 1
+        while head < tail:
+            cell = queue[qb + head]
+            if keep != 0:
+                if dist[db + gr * w + gc] >= 0:
+                    break
+            elif dist[db + cell] >= dmin:
+                break
+            head += 1
+            r = ti.raw_div(cell, w)
+            c = cell - r * w
+            d1 = dist[db + cell] + 1
+            for k in ti.static(range(4)):
+                rr = r + ti.static((1, -1, 0, 0)[k])
+                cc = c + ti.static((0, 0, 1, -1)[k])
+                if 0 <= rr < h and 0 <= cc < w:
+                    j = rr * w + cc
+                    v = known[ka + j]
+                    if dist[db + j] < 0 and v != 1 and v != 2 and steps_off[ka + j] <= thr:
+                        dist[db + j] = d1
+                        queue[qb + tail] = j
+                        tail += 1
+                        if keep == 0 and v == -1 and region[ka + j] != 0:
+                            dmin = ti.min(dmin, d1)
+        if keep == 0:
+            gr = sr
+            gc = sc
+            if dmin < big:
+                best_rank = big
+                for x in range(hw):
+                    if dist[db + x] == dmin and known[ka + x] == -1 and steps_off[ka + x] <= thr \
+                            and region[ka + x] != 0:
+                        rk = x  # row-major: the first
+                        if use_rank != 0:
+                            rk = rank[ka + x]
+                        if rk < best_rank:
+                            best_rank = rk
+                            gr = ti.raw_div(x, w)
+                            gc = x - gr * w
+            hgoal[gs] = gr
+            hgoal[gs + 1] = gc
+        fr = -1
+        fc = -1
+        if dist[db + gr * w + gc] > 0:
+            r = gr
+            c = gc
+            while dist[db + r * w + c] > 1:
+                d = dist[db + r * w + c]
+                br = -1
+                bc = -1
+                for k in ti.static(range(4)):
+                    rr = r + ti.static((1, -1, 0, 0)[k])
+                    cc = c + ti.static((0, 0, 1, -1)[k])
+                    if br < 0 and 0 <= rr < h and 0 <= cc < w:
+                        if dist[db + rr * w + cc] == d - 1:
+                            br = rr
+                            bc = cc
+                r = br
+                c = bc
+            fr = r
+            fc = c
+        return fr, fc
+
+    @ti.func
+    def _hedac_next(n, i, known: ti.template(), steps_off: ti.template(), thr,
+                    region: ti.template(), pos: ti.template(), hgoal: ti.template(),
+                    rank: ti.template(), use_rank, dist: ti.template(), queue: ti.template(),
+                    htg: ti.template(), hval: ti.template(), hmb, hsb, alpha, big_t, anti,
+                    n_agents, h, w):
+        # hedac's next cell for agent i (its next_cells): the movable neighbour (down, up,
+        # right, left; known value <= 0 on the own map, an agent cell too without
+        # anti-collision) with the largest heat, the first on ties; where no unknown cell can
+        # be reached, the first step towards the fallback goal, else the first movable
+        # neighbour; none: stay
+        hw = h * w
+        ka = (n * n_agents + i) * hw
+        pb = n * n_agents * 2
+        sr = pos[pb + 2 * i]
+        sc = pos[pb + 2 * i + 1]
+        tb = n * 8
+        want = ti.Vector([0, 0, 0, 0])
+        for k in ti.static(range(4)):
+            rr = sr + ti.static((1, -1, 0, 0)[k])
+            cc = sc + ti.static((0, 0, 1, -1)[k])
+            ok = 0
+            if 0 <= rr < h and 0 <= cc < w:
+                j = rr * w + cc
+                v = ti.cast(known[ka + j], ti.i32)
+                if steps_off[ka + j] > thr:
+                    v = 1
+                if v <= 0 or (anti == 0 and v == 2):
+                    ok = 1
+            want[k] = ok
+            htg[tb + 2 * k] = ti.select(ok, rr, -1)
+            htg[tb + 2 * k + 1] = ti.select(ok, cc, -1)
+        found = heat_one(hmb, hsb, known, ka, steps_off, ka, thr, region, ka, sr, sc, htg, tb, 4,
+                         hval, n * 4, alpha, big_t, h, w)
+        nr = sr
+        nc = sc
+        fr = -1
+        fc = -1
+        if found == 0:
+            fr, fc = _hedac_fallback(n, i, known, ka, steps_off, thr, region, pos, hgoal, rank,
+                                     use_rank, dist, n * hw, queue, n * (hw + 1), n_agents, h, w)
+        if fr >= 0:
+            nr = fr
+            nc = fc
+        else:
+            best = -1.0  # every heat value is >= +0 (and 0 in the fallback)
+            for k in ti.static(range(4)):
+                if want[k] != 0 and hval[n * 4 + k] > best:
+                    best = hval[n * 4 + k]
+                    nr = sr + ti.static((1, -1, 0, 0)[k])
+                    nc = sc + ti.static((0, 0, 1, -1)[k])
+        return nr, nc
+
     # ---------------------------------------------------------------- kernels
     @ti.kernel
     def goal_update_k(known: i8, central: i8, region: i8, target: i8, pos: i32, goal: i32,
@@ -1059,6 +1251,93 @@ def _build():
                 if stop != 0:
                     active[n] = ti.cast(0, ti.i8)
 
+    @ti.kernel
+    def hedac_run_k(known: i8, central: i8, truth: i8, region: i8, owner: i16, target: i8,
+                    pos: i32, steps_off: i32, moves: i64, comm_bits: i64, rounds: i32, idle: i32,
+                    active: i8, completed: i8, curve: i32, target_cells: i64, rank: i32, ip: i32,
+                    fp: f64, moved: i8, inr: i8, grp: i32, rbits: u64, dirty: i8, changed: i8,
+                    counts: i64, labels: i32, tabs: i32, dist: i32, queue: i32, unk: u64,
+                    twos: u64, cunk: u64, hgoal: i32, htg: i32, hval: f64):
+        # hedac's whole runs (HedacLoop): its agent steps, then the end of the round
+        use_rank = ip[0]
+        view_range = ip[1]
+        limit = ip[2]
+        reset_stuck = ip[3]
+        rng = ip[4]
+        bits_per_pair = ti.cast(ip[5], ti.i64)
+        merge_on = ip[6]
+        union = ip[7]
+        stop_when_idle = ip[8]
+        round_cap = ip[9]
+        cap = ip[10]
+        ts = ip[11]
+        n_agents = ip[12]
+        h = ip[13]
+        w = ip[14]
+        idle_limit = ip[15]
+        big_t = ip[16]
+        anti = ip[17]
+        alpha = fp[0]
+        thr = big
+        if limit >= 0:
+            thr = limit
+        n_runs = active.shape[0]
+        ti.loop_config(serialize=serial)
+        for n in range(n_runs):
+            if active[n] != 0:
+                # a part of the heat scratch for this run
+                slot = 0
+                if ti.static(not serial):
+                    slot = -1
+                    while slot < 0:
+                        for k in range(n_slots):
+                            if slot < 0:
+                                if ti.atomic_or(slot_busy[k], 1) == 0:
+                                    slot = k
+                hmb = slot * HEAT_SLOT
+                while active[n] != 0:
+                    moved[n] = ti.cast(0, ti.i8)
+                    _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
+                    any_moved = 0
+                    for i in range(n_agents):
+                        nr, nc = _hedac_next(n, i, known, steps_off, thr, region, pos, hgoal, rank,
+                                             use_rank, dist, queue, htg, hval, hmb, hmb, alpha,
+                                             big_t, anti, n_agents, h, w)
+                        any_moved |= _act_run(n, i, nr, nc, known, central, truth, pos, steps_off,
+                                              moves, comm_bits, reset_stuck, view_range, rng,
+                                              bits_per_pair, unk, twos, cunk, n_agents, h, w)
+                    moved[n] = ti.cast(any_moved, ti.i8)
+                    _inrange_run(n, pos, inr, rng, n_agents)
+                    for a in range(n_agents):
+                        dirty[n * n_agents + a] = ti.cast(0, ti.i8)
+                    if merge_on != 0:
+                        _merge_run(n, region, inr, active, dirty, grp, rbits, n_agents, h, w)
+                    _reassign_run(n, known, central, region, owner, target, pos, active, union,
+                                  changed, counts, labels, dist, queue, n_agents, h, w)
+                    if use_rank != 0:
+                        for a in range(n_agents):
+                            if dirty[n * n_agents + a] != 0 or changed[n * n_agents + a] != 0:
+                                _ranks_run(n, a, region, rank, tabs, ts, n_agents, h, w)
+                    rounds[n] += 1
+                    if moved[n] == 0:
+                        idle[n] += 1
+                    curve[n * cap + rounds[n] - 1] = ti.cast(counts[n], ti.i32)
+                    stop = 0
+                    if counts[n] == target_cells[n]:
+                        completed[n] = ti.cast(1, ti.i8)
+                        stop = 1
+                    if idle_limit >= 0:
+                        if idle[n] >= idle_limit:
+                            stop = 1
+                    elif stop_when_idle != 0 and moved[n] == 0:
+                        stop = 1
+                    if rounds[n] >= round_cap:
+                        stop = 1
+                    if stop != 0:
+                        active[n] = ti.cast(0, ti.i8)
+                if ti.static(not serial):
+                    ti.atomic_and(slot_busy[slot], 0)
+
     A8 = (np.dtype(np.int8), 1)
     A16 = (np.dtype(np.int16), 1)
     A32 = (np.dtype(np.int32), 1)
@@ -1078,6 +1357,9 @@ def _build():
         A8, A8, A8, A8, A16, A8, A32, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A32,
         A32, A32, AF, A8, A8, A32, AU, A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A8, A32, A32, A32,
         A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32))
+    _K["hedac_run"] = _Launcher(hedac_run_k, (
+        A8, A8, A8, A8, A16, A8, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A32, AF, A8,
+        A8, A32, AU, A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A32, A32, AF))
     return _K
 
 
@@ -1311,4 +1593,76 @@ class RunLoop:
             ra.changed, ra.counts, ra.labels, self.ranks.tabs, st.dist, st.queue, st.unk, st.twos,
             st.cunk, g.taken, g.unex, g.ustamp, g.passno, g.cost, g.pcount, g.cmap, g.cmap_ok,
             g.cvalid, g.pmemb, g.sortbuf, g.ujgr, g.memb, g.served, g.goal_known)
+        return self.curve.reshape(b, self.cap)
+
+
+class HedacLoop:
+    """Every remaining round of every active run of the built-in ``hedac`` selector in one
+    launch, with the built-in broadcast model and the voronoi (``merge=True``) or ``none``
+    partitioner: :meth:`__call__` advances the state arrays in place to the end of every run and
+    returns ``(B, cap)`` int32, the central map's known target cells after each round. Each agent
+    step is hedac's (:mod:`mazex.plugins.hedac`: the heat at the movable neighbours by
+    :mod:`mazex.kernels.heat_cone`'s functions, bit for bit, or its nearest-frontier fallback),
+    then the move, sensing, exchange and push of :class:`AgentSteps`; the end of a round is
+    :class:`RunLoop`'s without the goal update.
+
+    :param steps: the per-round parts whose scratch it uses; ``cap``: the round cap.
+    :param alpha: ``iterations``, ``anti_collision``: hedac's parameters.
+    """
+
+    def __init__(self, steps: AgentSteps, reassign: Reassign, ranks: SetRanks, cap: int, *,
+                 alpha: float, iterations: int, anti_collision: bool):
+        batch, agents, h, w = steps.shape
+        hw = h * w
+        self.steps, self.reassign, self.ranks = steps, reassign, ranks
+        self.shape = steps.shape
+        self.cap = int(cap)
+        self.alpha, self.iterations, self.anti = float(alpha), int(iterations), bool(anti_collision)
+        self.curve = np.zeros(batch * self.cap, dtype=np.int32)
+        self.inr = np.empty(batch * agents * agents, dtype=np.int8)
+        self.grp = np.empty(batch * agents, dtype=np.int32)
+        self.rbits = np.empty(batch * agents * ((hw + 63) // 64), dtype=np.uint64)
+        self.dirty = np.zeros(batch * agents, dtype=np.int8)
+        self.goal = np.empty(batch * agents * 2, dtype=np.int32)
+        self.tg = np.empty(batch * 8, dtype=np.int32)
+        self.vals = np.empty(batch * 4, dtype=np.float64)
+
+    @staticmethod
+    def fits(shape: tuple[int, int]) -> bool:
+        """Whether a grid of ``shape`` fits one part of the heat scratch (:data:`HEAT_SLOT`)."""
+        h, w = shape
+        return (h + 2) * (w + 2) + 1 <= HEAT_SLOT
+
+    def __call__(self, s, target: np.ndarray, target_cells: np.ndarray, rank, *, limit,
+                 reset_stuck, merge: bool, union: bool, stop_when_idle: bool, idle_limit,
+                 round_cap: int) -> np.ndarray:
+        """``s`` is the engine's :class:`~mazex.core.engine.State` (updated in place), from the
+        start of the runs (hedac's fallback goals start unset); ``rank`` ``(B, A, H, W)`` int32
+        set-order ranks of the current regions (kept up to date) or ``None`` for row-major ties;
+        ``idle_limit``: end a run at that many rounds without movement (``None``: the
+        ``stop_when_idle`` rule)."""
+        k = _build()
+        b, a, h, w = self.shape
+        _inplace(known=(s.known, np.int8), central=(s.central, np.int8), pos=(s.pos, np.int32),
+                 steps_off=(s.steps_off, np.int32), moves=(s.moves, np.int64),
+                 comm_bits=(s.comm_bits, np.int64), rounds=(s.rounds, np.int32),
+                 idle_rounds=(s.idle_rounds, np.int32), region=(s.region, np.bool_),
+                 active=(s.active, np.bool_), completed=(s.completed, np.bool_))
+        st, ra = self.steps, self.reassign
+        self.curve[:] = 0
+        self.goal[:] = -1
+        ip = np.array([int(rank is not None), st.view_range, -1 if limit is None else int(limit),
+                       int(reset_stuck), st.comm_range, st.bits_per_pair, int(merge), int(union),
+                       int(stop_when_idle), int(round_cap), self.cap, self.ranks.table, a, h, w,
+                       -1 if idle_limit is None else int(idle_limit), self.iterations,
+                       int(self.anti)], dtype=np.int32)
+        k["hedac_run"](
+            s.known.reshape(-1), s.central.reshape(-1), _flat(s.truth, np.int8),
+            s.region.reshape(-1).view(np.int8), _flat(s.owner, np.int16), _flat(target, np.int8),
+            s.pos.reshape(-1), s.steps_off.reshape(-1), s.moves.reshape(-1), s.comm_bits, s.rounds,
+            s.idle_rounds, s.active.view(np.int8), s.completed.view(np.int8), self.curve,
+            _flat(target_cells, np.int64), st._none if rank is None else rank.reshape(-1), ip,
+            np.array([self.alpha], dtype=np.float64), st.moved, self.inr, self.grp, self.rbits,
+            self.dirty, ra.changed, ra.counts, ra.labels, self.ranks.tabs, st.dist, st.queue,
+            st.unk, st.twos, st.cunk, self.goal, self.tg, self.vals)
         return self.curve.reshape(b, self.cap)

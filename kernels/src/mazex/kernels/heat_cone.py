@@ -65,20 +65,21 @@ _MIN_ENTRIES = 1 << 16
 # buffers (u_t in ``ua`` for even t, in ``ub`` for odd t).
 
 
-def _build(n_grid: int, n_slot: int):
-    """The kernel launcher, with scratch fields for at least ``n_grid`` grid entries and
-    ``n_slot`` slots (callers hold ``_LOCK``)."""
-    got = _K.get("heat_at")
-    if got is not None and got[0] >= n_grid and got[1] >= n_slot:
-        return got[2]
-    ti = ensure_init()
-    from mazex.kernels.ops import _Launcher
+def heat_funcs(cap_g: int, cap_s: int):
+    """Scratch fields for ``cap_g`` grid entries and ``cap_s`` slots, and ``heat_one``, the
+    Taichi function that computes the heat at a few cells of one grid in them (each grid being
+    worked on at the same time needs its own part of the scratch). Returns ``(heat_one, tree)``,
+    ``tree`` the fields' SNode tree.
 
-    cap_g, cap_s = max(n_grid, _MIN_ENTRIES), max(n_slot, _MIN_ENTRIES)
-    if got is not None:
-        cap_g, cap_s = max(cap_g, 2 * got[0]), max(cap_s, 2 * got[1])
-        _K.clear()
-        got[3].destroy()
+    ``heat_one(mb, sb, known, kb, blocked, bb, thr, region, rb, hr, hc, targets, tb, n_targets,
+    vals, vb, alpha, big_t, h, w)``: the grid's known map at ``known[kb:]``, its blocked cells
+    where ``blocked[bb + cell] > thr``, its region at ``region[rb:]``, the agent's cell ``(hr,
+    hc)`` (on the grid) and ``n_targets`` targets as (row, col) pairs at ``targets[tb:]``. The
+    values go to ``vals[vb:]`` (0 for a target off the grid, all 0 when nothing is reachable);
+    it returns 1 when an unknown cell is reachable, else 0. Its scratch: the grid entries ``mb
+    .. mb + (H + 2) * (W + 2)`` and the slots ``sb .. sb + H * W + n_targets``.
+    """
+    ti = ensure_init()
     fb = ti.FieldsBuilder()
 
     def field(dtype, size):
@@ -91,14 +92,6 @@ def _build(n_grid: int, n_slot: int):
     cell, lvl, nb0, nb1, nb2, nb3 = (field(ti.i32, cap_s) for _ in range(6))
     sv, dv, ua, ub = (field(ti.f64, cap_s) for _ in range(4))
     tree = fb.finalize()
-
-    serial = (configured_threads() or os.cpu_count() or 1) == 1
-    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
-    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
-    f64 = ti.types.ndarray(dtype=ti.f64, ndim=1)
-    A8 = (np.dtype(np.int8), 1)
-    A32 = (np.dtype(np.int32), 1)
-    AF = (np.dtype(np.float64), 1)
 
     @ti.func
     def _nb(x, k: ti.template(), wp):
@@ -171,16 +164,209 @@ def _build(n_grid: int, n_slot: int):
                 break
         return first
 
+    @ti.func
+    def heat_one(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
+                 region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
+                 vals: ti.template(), vb, alpha, big_t, h, w):
+        hw = h * w
+        wp = w + 2
+        m1 = hw + n_targets + 1
+        for k in range(n_targets):
+            vals[vb + k] = 0.0
+
+        # the padded masked map, S (its known cells), distances reset
+        known_cells = 0
+        for pr in range(h + 2):
+            for pc in range(wp):
+                v = ti.cast(1, ti.i8)
+                if pr >= 1 and pr <= h and pc >= 1 and pc <= w:
+                    i = (pr - 1) * w + pc - 1
+                    if region[rb + i] != 0 and blocked[bb + i] <= thr:
+                        v = known[kb + i]
+                    known_cells += ti.cast(v >= 0, ti.i32)
+                mk[mb + pr * wp + pc] = v
+                dist[mb + pr * wp + pc] = -1
+        s_val = ti.cast(known_cells, ti.f64)
+
+        # reach: an unknown cell on the masked map connected to the agent's cell through
+        # open cells (the agent's cell is the start whatever it holds); visited cells are
+        # marked -2, which the cone BFS below treats as unvisited
+        h0 = (hr + 1) * wp + hc + 1
+        found = ti.cast(mk[mb + h0] == -1, ti.i32)
+        dist[mb + h0] = -2
+        queue[mb] = h0
+        head = 0
+        tail = 1
+        while head < tail and found == 0:
+            x = queue[mb + head]
+            head += 1
+            for k in ti.static(range(4)):
+                j = _nb(x, k, wp)
+                t0 = tail
+                tail = _visit(mb, j, -2, tail, ti.cast(dist[mb + j] == -1, ti.i32))
+                found = found | (ti.cast(mk[mb + j] == -1, ti.i32) & (tail - t0))
+
+        if found != 0:
+            # backward cone: BFS from the targets through open cells, depth <= T - 1;
+            # open targets at 0, then the open neighbours of closed targets at 1
+            tail = 0
+            for k in range(n_targets):
+                x = _target(targets, tb + 2 * k, h, w, wp)
+                if x >= 0:
+                    tail = _visit(mb, x, 0, tail, ti.cast(dist[mb + x] < 0, ti.i32))
+            if big_t >= 2:
+                for k in range(n_targets):
+                    x = _target(targets, tb + 2 * k, h, w, wp)
+                    if x >= 0 and mk[mb + x] > 0:
+                        for kk in ti.static(range(4)):
+                            j = _nb(x, kk, wp)
+                            tail = _visit(mb, j, 1, tail,
+                                          ti.cast(dist[mb + j] < 0, ti.i32))
+            head = 0
+            while head < tail:
+                x = queue[mb + head]
+                head += 1
+                d1 = dist[mb + x] + 1
+                if d1 <= big_t - 1:
+                    for k in ti.static(range(4)):
+                        j = _nb(x, k, wp)
+                        tail = _visit(mb, j, d1, tail, ti.cast(dist[mb + j] < 0, ti.i32))
+            cone = tail  # queue[0:cone]: the cone cells
+
+            # the list, by one BFS from the sources in the cone through listed cells:
+            # a cell joins (its slot: its queue position) when dsrc + 1 <= T - dist and
+            # dsrc <= T - 2. When a slot leaves the queue, every neighbour that will ever
+            # join has joined (its dsrc is at most one more), so its row is final:
+            # neighbour slots (the zero slot where closed or not listed), source term,
+            # divisor and two +0.0 values; lvl[k] is the first slot with dsrc >= k (the
+            # slots of level k + 1 have all joined once level k is reached).
+            zero = sb + m1 - 1
+            m = 0
+            for q in range(cone):
+                x = queue[mb + q]
+                slot[mb + x] = -1
+                if mk[mb + x] == -1:
+                    slot[mb + x] = m
+                    cell[sb + m] = x
+                    m += 1
+            n_lvl = 0
+            end = 0  # the end of level n_lvl - 1
+            s = 0
+            while s < m:
+                if s == end:
+                    lvl[sb + n_lvl] = s
+                    n_lvl += 1
+                    end = m
+                x = cell[sb + s]
+                ds = n_lvl - 1
+                cnt = 0
+                nbs = ti.Vector([zero, zero, zero, zero])
+                for k in ti.static(range(4)):
+                    j = _nb(x, k, wp)
+                    # branch-free: a cell outside the cone (dist < 0) has no slot entry
+                    # to trust, so it is read and written back unchanged
+                    d_j = dist[mb + j]
+                    in_cone = ti.cast(d_j >= 0, ti.i32)
+                    sl = slot[mb + j]
+                    join = (in_cone & ti.cast(sl < 0, ti.i32)
+                            & ti.cast(ds + 1 + d_j <= big_t - 1, ti.i32)
+                            & ti.cast(ds + 1 <= big_t - 2, ti.i32))
+                    sl = ti.select(join, m, sl)
+                    slot[mb + j] = sl
+                    cell[sb + m] = j
+                    m += join
+                    listed = in_cone & ti.cast(sl >= 0, ti.i32)
+                    nbs[k] = ti.select(listed, sb + sl, zero)
+                    cnt += ti.cast(mk[mb + j] <= 0, ti.i32)
+                nb0[sb + s] = nbs[0]
+                nb1[sb + s] = nbs[1]
+                nb2[sb + s] = nbs[2]
+                nb3[sb + s] = nbs[3]
+                sv[sb + s] = ti.select(mk[mb + x] == -1, s_val, 0.0)
+                dv[sb + s] = ti.cast(cnt, ti.f64) + alpha
+                ua[sb + s] = 0.0
+                ub[sb + s] = 0.0
+                s += 1
+            lvl[sb + n_lvl] = m
+            # slots H*W..H*W+K-1: the targets' last update; the zero slot, m1 - 1
+            for k in range(n_targets):
+                x = _target(targets, tb + 2 * k, h, w, wp)
+                t_s = sb + hw + k
+                nbs, s_t, div = _slot_row(mb, sb, ti.max(x, wp + 1), zero, s_val, alpha,
+                                          wp)
+                nb0[t_s] = nbs[0]
+                nb1[t_s] = nbs[1]
+                nb2[t_s] = nbs[2]
+                nb3[t_s] = nbs[3]
+                sv[t_s] = s_t
+                dv[t_s] = div
+            ua[zero] = 0.0
+            ub[zero] = 0.0
+
+            # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc)
+            last = 0
+            k_chg = 0
+            for t in range(1, big_t):
+                lo = sb + lvl[sb + ti.max(k_chg - 1, 0)]
+                hi = sb + lvl[sb + ti.min(t, n_lvl)]
+                first = hi
+                if t % 2 == 1:
+                    first = _sweep(ua, ub, lo, hi)
+                else:
+                    first = _sweep(ub, ua, lo, hi)
+                last = t
+                if first == hi:
+                    break  # a fixed point: u_T = ... = u_t
+                # k_chg: the level of slot first, at or above the window's lowest
+                k_chg = ti.max(k_chg - 1, 0)
+                while lvl[sb + k_chg + 1] <= first - sb:
+                    k_chg += 1
+            # sweep T at the targets, from u_{T-1} = u_last
+            for k in range(n_targets):
+                if _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                    t_s = sb + hw + k
+                    v = 0.0
+                    if last % 2 == 0:
+                        v = _value(ua, t_s)
+                    else:
+                        v = _value(ub, t_s)
+                    vals[vb + k] = v
+        return found
+
+    return heat_one, tree
+
+
+def _build(n_grid: int, n_slot: int):
+    """The kernel launcher, with scratch fields for at least ``n_grid`` grid entries and
+    ``n_slot`` slots (callers hold ``_LOCK``)."""
+    got = _K.get("heat_at")
+    if got is not None and got[0] >= n_grid and got[1] >= n_slot:
+        return got[2]
+    ti = ensure_init()
+    from mazex.kernels.ops import _Launcher
+
+    cap_g, cap_s = max(n_grid, _MIN_ENTRIES), max(n_slot, _MIN_ENTRIES)
+    if got is not None:
+        cap_g, cap_s = max(cap_g, 2 * got[0]), max(cap_s, 2 * got[1])
+        _K.clear()
+        got[3].destroy()
+    heat_one, tree = heat_funcs(cap_g, cap_s)
+    serial = (configured_threads() or os.cpu_count() or 1) == 1
+    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
+    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+    f64 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+    A8 = (np.dtype(np.int8), 1)
+    A32 = (np.dtype(np.int32), 1)
+    AF = (np.dtype(np.float64), 1)
+
     @ti.kernel
     def heat_at_k(known: i8, blocked: i8, region: i8, here: i32, targets: i32, n_targets: ti.i32,
                   alpha: ti.f64, iterations: ti.i32, active: i8, reach: i8, vals: f64,
                   h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
         hw = h * w
-        wp = w + 2
-        g = (h + 2) * wp
+        g = (h + 2) * (w + 2)
         m1 = hw + n_targets + 1
-        big_t = iterations
         ti.loop_config(serialize=serial)
         for n in range(n_runs):
             reach[n] = ti.cast(0, ti.i8)
@@ -191,168 +377,11 @@ def _build(n_grid: int, n_slot: int):
             if active[n] != 0 and (hr < 0 or hr >= h or hc < 0 or hc >= w):
                 reach[n_runs] = ti.cast(1, ti.i8)  # the caller raises
             elif active[n] != 0:
-                base = n * hw
-                mb = n * (g + 1)  # run n's grid entries
-                sb = n * m1  # and slots
-
-                # the padded masked map, S (its known cells), distances reset
-                known_cells = 0
-                for pr in range(h + 2):
-                    for pc in range(wp):
-                        v = ti.cast(1, ti.i8)
-                        if pr >= 1 and pr <= h and pc >= 1 and pc <= w:
-                            i = base + (pr - 1) * w + pc - 1
-                            if region[i] != 0 and blocked[i] == 0:
-                                v = known[i]
-                            known_cells += ti.cast(v >= 0, ti.i32)
-                        mk[mb + pr * wp + pc] = v
-                        dist[mb + pr * wp + pc] = -1
-                s_val = ti.cast(known_cells, ti.f64)
-
-                # reach: an unknown cell on the masked map connected to the agent's cell through
-                # open cells (the agent's cell is the start whatever it holds); visited cells are
-                # marked -2, which the cone BFS below treats as unvisited
-                h0 = (hr + 1) * wp + hc + 1
-                found = ti.cast(mk[mb + h0] == -1, ti.i32)
-                dist[mb + h0] = -2
-                queue[mb] = h0
-                head = 0
-                tail = 1
-                while head < tail and found == 0:
-                    x = queue[mb + head]
-                    head += 1
-                    for k in ti.static(range(4)):
-                        j = _nb(x, k, wp)
-                        t0 = tail
-                        tail = _visit(mb, j, -2, tail, ti.cast(dist[mb + j] == -1, ti.i32))
-                        found = found | (ti.cast(mk[mb + j] == -1, ti.i32) & (tail - t0))
+                # run n's part of the scratch: grid entries from n * (g + 1), slots from n * m1
+                found = heat_one(n * (g + 1), n * m1, known, n * hw, blocked, n * hw, 0, region,
+                                 n * hw, hr, hc, targets, 2 * n * n_targets, n_targets, vals,
+                                 n * n_targets, alpha, iterations, h, w)
                 reach[n] = ti.cast(found, ti.i8)
-
-                if found != 0:
-                    # backward cone: BFS from the targets through open cells, depth <= T - 1;
-                    # open targets at 0, then the open neighbours of closed targets at 1
-                    tail = 0
-                    for k in range(n_targets):
-                        x = _target(targets, 2 * (n * n_targets + k), h, w, wp)
-                        if x >= 0:
-                            tail = _visit(mb, x, 0, tail, ti.cast(dist[mb + x] < 0, ti.i32))
-                    if big_t >= 2:
-                        for k in range(n_targets):
-                            x = _target(targets, 2 * (n * n_targets + k), h, w, wp)
-                            if x >= 0 and mk[mb + x] > 0:
-                                for kk in ti.static(range(4)):
-                                    j = _nb(x, kk, wp)
-                                    tail = _visit(mb, j, 1, tail,
-                                                  ti.cast(dist[mb + j] < 0, ti.i32))
-                    head = 0
-                    while head < tail:
-                        x = queue[mb + head]
-                        head += 1
-                        d1 = dist[mb + x] + 1
-                        if d1 <= big_t - 1:
-                            for k in ti.static(range(4)):
-                                j = _nb(x, k, wp)
-                                tail = _visit(mb, j, d1, tail, ti.cast(dist[mb + j] < 0, ti.i32))
-                    cone = tail  # queue[0:cone]: the cone cells
-
-                    # the list, by one BFS from the sources in the cone through listed cells:
-                    # a cell joins (its slot: its queue position) when dsrc + 1 <= T - dist and
-                    # dsrc <= T - 2. When a slot leaves the queue, every neighbour that will ever
-                    # join has joined (its dsrc is at most one more), so its row is final:
-                    # neighbour slots (the zero slot where closed or not listed), source term,
-                    # divisor and two +0.0 values; lvl[k] is the first slot with dsrc >= k (the
-                    # slots of level k + 1 have all joined once level k is reached).
-                    zero = sb + m1 - 1
-                    m = 0
-                    for q in range(cone):
-                        x = queue[mb + q]
-                        slot[mb + x] = -1
-                        if mk[mb + x] == -1:
-                            slot[mb + x] = m
-                            cell[sb + m] = x
-                            m += 1
-                    n_lvl = 0
-                    end = 0  # the end of level n_lvl - 1
-                    s = 0
-                    while s < m:
-                        if s == end:
-                            lvl[sb + n_lvl] = s
-                            n_lvl += 1
-                            end = m
-                        x = cell[sb + s]
-                        ds = n_lvl - 1
-                        cnt = 0
-                        nbs = ti.Vector([zero, zero, zero, zero])
-                        for k in ti.static(range(4)):
-                            j = _nb(x, k, wp)
-                            # branch-free: a cell outside the cone (dist < 0) has no slot entry
-                            # to trust, so it is read and written back unchanged
-                            d_j = dist[mb + j]
-                            in_cone = ti.cast(d_j >= 0, ti.i32)
-                            sl = slot[mb + j]
-                            join = (in_cone & ti.cast(sl < 0, ti.i32)
-                                    & ti.cast(ds + 1 + d_j <= big_t - 1, ti.i32)
-                                    & ti.cast(ds + 1 <= big_t - 2, ti.i32))
-                            sl = ti.select(join, m, sl)
-                            slot[mb + j] = sl
-                            cell[sb + m] = j
-                            m += join
-                            listed = in_cone & ti.cast(sl >= 0, ti.i32)
-                            nbs[k] = ti.select(listed, sb + sl, zero)
-                            cnt += ti.cast(mk[mb + j] <= 0, ti.i32)
-                        nb0[sb + s] = nbs[0]
-                        nb1[sb + s] = nbs[1]
-                        nb2[sb + s] = nbs[2]
-                        nb3[sb + s] = nbs[3]
-                        sv[sb + s] = ti.select(mk[mb + x] == -1, s_val, 0.0)
-                        dv[sb + s] = ti.cast(cnt, ti.f64) + alpha
-                        ua[sb + s] = 0.0
-                        ub[sb + s] = 0.0
-                        s += 1
-                    lvl[sb + n_lvl] = m
-                    # slots H*W..H*W+K-1: the targets' last update; the zero slot, m1 - 1
-                    for k in range(n_targets):
-                        x = _target(targets, 2 * (n * n_targets + k), h, w, wp)
-                        t_s = sb + hw + k
-                        nbs, s_t, div = _slot_row(mb, sb, ti.max(x, wp + 1), zero, s_val, alpha,
-                                                  wp)
-                        nb0[t_s] = nbs[0]
-                        nb1[t_s] = nbs[1]
-                        nb2[t_s] = nbs[2]
-                        nb3[t_s] = nbs[3]
-                        sv[t_s] = s_t
-                        dv[t_s] = div
-                    ua[zero] = 0.0
-                    ub[zero] = 0.0
-
-                    # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc)
-                    last = 0
-                    k_chg = 0
-                    for t in range(1, big_t):
-                        lo = sb + lvl[sb + ti.max(k_chg - 1, 0)]
-                        hi = sb + lvl[sb + ti.min(t, n_lvl)]
-                        first = hi
-                        if t % 2 == 1:
-                            first = _sweep(ua, ub, lo, hi)
-                        else:
-                            first = _sweep(ub, ua, lo, hi)
-                        last = t
-                        if first == hi:
-                            break  # a fixed point: u_T = ... = u_t
-                        # k_chg: the level of slot first, at or above the window's lowest
-                        k_chg = ti.max(k_chg - 1, 0)
-                        while lvl[sb + k_chg + 1] <= first - sb:
-                            k_chg += 1
-                    # sweep T at the targets, from u_{T-1} = u_last
-                    for k in range(n_targets):
-                        if _target(targets, 2 * (n * n_targets + k), h, w, wp) >= 0:
-                            t_s = sb + hw + k
-                            v = 0.0
-                            if last % 2 == 0:
-                                v = _value(ua, t_s)
-                            else:
-                                v = _value(ub, t_s)
-                            vals[n * n_targets + k] = v
 
     launch = _Launcher(heat_at_k, (A8, A8, A8, A32, A32, int, float, int, A8, A8, AF, int, int))
     _K["heat_at"] = (cap_g, cap_s, launch, tree)

@@ -14,6 +14,12 @@ Only ``u`` at the movable neighbours decides, so the field is evaluated there on
 ``S`` and the reachability test; their time is the profile's "heat field"): its values are those
 of the full field (:func:`mazex.kernels.heat_field`) bit for bit, computed over the cells and
 sweeps they depend on.
+
+With the built-in broadcast model and the voronoi or ``none`` partitioner the engine runs this
+step inside one whole-run kernel instead (:class:`mazex.kernels.fused.HedacLoop`, from
+:meth:`Hedac.fused_spec`), with identical results (``tests/test_fused.py``); this module's numpy
+code is the reference it is checked against, and runs with ``--no-fused``, with hooks, with other
+plugins, or for a subclass that changes the step.
 """
 
 import time
@@ -46,6 +52,15 @@ class Hedac(GoalSelector):
     def __init__(self, **params):
         super().__init__(**params)
         self._goal = None  # (B, A, 2) fallback goals, -1 for none
+
+    def fused_spec(self):
+        # hedac inside the fused whole-run kernel (mazex.kernels.fused.HedacLoop), only while its
+        # step is this one (a subclass may change it)
+        if type(self).next_cells is not Hedac.next_cells or type(self)._fallback is not Hedac._fallback:
+            return None
+        return {"kind": "hedac", "tie_order": self.params["tie_order"], "alpha": self.params["alpha"],
+                "iterations": self.params["iterations"],
+                "anti_collision": self.params["anti_collision"]}
 
     def next_cells(self, ctx):
         b, h, w = ctx.known.shape
