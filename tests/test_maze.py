@@ -84,3 +84,24 @@ def test_mazes_are_those_of_the_original_generator():
     for (seed, p), digest in expected.items():
         g = generate_maze(30, 30, p, np.random.default_rng(seed))
         assert hashlib.sha256(g.tobytes()).hexdigest()[:16] == digest, (seed, p)
+
+
+@pytest.mark.parametrize("reenter", [True, False])
+def test_walk_and_untrap_kernels_match_the_python_steps(reenter):
+    from mazex.kernels import reference as ref
+    from mazex.kernels.maze import untrap, walk
+
+    rng = np.random.default_rng(11)
+    for h, w in ((1, 5), (4, 3), (7, 7), (15, 15), (25, 6)):
+        steps = 2 * (h * w - (0 if reenter else 1)) + 1
+        perms = rng.permuted(np.tile(np.arange(4), (steps, 1)), axis=1)
+        g = walk(perms, h, w, reenter_start=reenter)
+        assert np.array_equal(g, ref.walk_ref(perms, h, w, reenter))
+        g[rng.random(g.shape) < 0.3] = 0  # loops, and cells walled in on four sides
+        for enabled in (True, False):
+            want = ref.untrap_ref(g, enabled)
+            got = g.copy()
+            untrap(got, enabled=enabled)
+            assert np.array_equal(got, want)
+    with pytest.raises(AssertionError, match="steps"):
+        walk(np.zeros((3, 4), dtype=np.int32), 4, 4, reenter_start=True)  # too few steps

@@ -354,9 +354,11 @@ class Engine:
         s.total_seconds += share
         # the coverage curve: per round, every run's share of the target area known (nan once
         # it has ended), as the step-by-step loop appends it
-        cov = curve / np.maximum(self.target_cells, 1)[:, None]
-        for r in range(len(s.coverage), int(s.rounds.max()) if self.B else 0):
-            s.coverage.append(np.where(r < s.rounds, cov[:, r], np.nan))
+        first, last = len(s.coverage), int(s.rounds.max()) if self.B else 0
+        if last > first:
+            cov = curve[:, first:last] / np.maximum(self.target_cells, 1)[:, None]
+            ended = np.arange(first, last)[None, :] >= s.rounds[:, None]
+            s.coverage.extend(np.ascontiguousarray(np.where(ended, np.nan, cov).T))
 
     def _reassign(self, active: np.ndarray) -> np.ndarray | None:
         """Region reassignment (SPEC 6); with the fused kernel it also returns ``(B,)`` the

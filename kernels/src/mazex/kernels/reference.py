@@ -226,3 +226,46 @@ def region_merge_ref(region, in_range, active):
                     union |= region[i, j]
                 for j in group:
                     region[i, j] = union
+
+
+def walk_ref(perms, h: int, w: int, reenter_start: bool = True) -> np.ndarray:
+    """:func:`mazex.kernels.maze.walk` step by step in Python."""
+    g = np.ones((2 * h + 1, 2 * w + 1), dtype=np.int8)
+    if not reenter_start:
+        g[1, 1] = 0
+    stack = [(0, 0)]
+    step = 0
+    while stack:
+        x, y = stack[-1]
+        order = perms[step]
+        step += 1
+        for k in order:
+            dx, dy = NEIGHBOURS[k]
+            nx, ny = x + dx, y + dy
+            if 0 <= nx < h and 0 <= ny < w and g[2 * nx + 1, 2 * ny + 1] == 1:
+                g[2 * nx + 1, 2 * ny + 1] = 0
+                g[2 * x + 1 + dx, 2 * y + 1 + dy] = 0
+                stack.append((nx, ny))
+                break
+        else:
+            stack.pop()
+    assert step == len(perms)
+    return g
+
+
+def untrap_ref(g: np.ndarray, enabled: bool = True) -> np.ndarray:
+    """:func:`mazex.kernels.maze.untrap` in Python, on a copy."""
+    g = g.copy()
+
+    def rewall():
+        g[0, :] = g[-1, :] = 1
+        g[:, 0] = g[:, -1] = 1
+
+    rewall()
+    if enabled:
+        for r in range(1, g.shape[0] - 1):
+            for c in range(1, g.shape[1] - 1):
+                if g[r + 1, c] and g[r - 1, c] and g[r, c + 1] and g[r, c - 1]:
+                    g[r + 1, c] = g[r - 1, c] = g[r, c + 1] = g[r, c - 1] = 0
+    rewall()
+    return g
