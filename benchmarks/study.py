@@ -96,7 +96,8 @@ def main(argv=None) -> int:
     from mazex.core import ExperimentConfig, run_batch
 
     # per-run time against the reference's quoted per-run times (4 agents, 30x30, one core):
-    # medians of 3 repetitions, each over different seeds
+    # medians of 3 repetitions, each over its own 20 seeds, run one at a time (batch 1) and as
+    # one batch (batch 20)
     os.environ["MAZEX_THREADS"] = "1"
     print(f"{'selector':8} {'ours s/run (batch 1)':>21} {'ours s/run (batch 20)':>22} "
           f"{'reference s/run':>16} {'ratio (batch 1)':>16} {'ratio (batch 20)':>17}")
@@ -107,10 +108,11 @@ def main(argv=None) -> int:
         run_batch(cfg, [0])  # warm-up: kernels compiled
         ones, pers = [], []
         for rep in range(3):
-            t = time.perf_counter()
-            run_batch(cfg, [1 + rep])
-            ones.append(time.perf_counter() - t)
             seeds = list(range(10 + 20 * rep, 30 + 20 * rep))
+            t = time.perf_counter()
+            for seed in seeds:
+                run_batch(cfg, [seed])
+            ones.append((time.perf_counter() - t) / len(seeds))
             t = time.perf_counter()
             run_batch(cfg, seeds)
             pers.append((time.perf_counter() - t) / len(seeds))

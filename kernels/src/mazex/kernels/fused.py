@@ -315,8 +315,12 @@ def _build():
         taken: ti.template(), unex: ti.template(), ustamp: ti.template(), passno: ti.template(),
         cost: ti.template(), pcount: ti.template(), cmap: ti.template(), cmap_ok: ti.template(),
         cvalid: ti.template(), pmemb: ti.template(), sortbuf: ti.template(), ujgr: ti.template(),
-        memb: ti.template(), served: ti.template(), goal_known: ti.template(), n_agents, h, w):
+        memb: ti.template(), served: ti.template(), goal_known: ti.template(), unk: ti.template(),
+        twos: ti.template(), tbits: ti.template(), n_agents, h, w):
+        # the maps' bitsets (unk, twos: _bits_run) are kept equal to the maps; tbits holds the
+        # target area's
         hw = h * w
+        nw = (hw + 63) >> 6
         if active[n] != 0:
             mb = n * n_agents
             nb = mb * hw
@@ -340,32 +344,53 @@ def _build():
                     if k != i:
                         group_size += m
                 group_size += 1  # the multiplicities sum: the agent counts twice
-                # -- merge the group's maps into i's, agent marks of members only, then copy
+                # -- merge the group's maps into i's (members in index order fill i's unknown
+                # cells), agent marks of members only, then copy i's map to the members. On the
+                # bitsets: a known cell holds the truth or an agent mark (2 on a free cell), so
+                # two maps differ only where one is unknown or where their marks differ.
                 ka = nb + i * hw
+                ua = (mb + i) * nw
                 for k in range(n_agents):
                     if k != i and memb[mb + k] != 0:
                         kb = nb + k * hw
-                        for x in range(hw):
-                            if known[ka + x] == -1:
-                                known[ka + x] = known[kb + x]
-                for x in range(ka, ka + hw):
-                    if known[x] == 2:
-                        known[x] = ti.cast(0, ti.i8)
+                        ub2 = (mb + k) * nw
+                        for q in range(nw):
+                            gain = unk[ua + q] & ~unk[ub2 + q]
+                            if gain != 0:
+                                unk[ua + q] ^= gain
+                                twos[ua + q] |= gain & twos[ub2 + q]
+                                while gain != 0:
+                                    low, j = _low_bit(gain)
+                                    gain ^= low
+                                    known[ka + q * 64 + j] = known[kb + q * 64 + j]
+                for q in range(nw):
+                    t = twos[ua + q]
+                    twos[ua + q] = ti.u64(0)
+                    while t != 0:
+                        low, j = _low_bit(t)
+                        t ^= low
+                        known[ka + q * 64 + j] = ti.cast(0, ti.i8)
                 for k in range(n_agents):
                     if memb[mb + k] != 0:
-                        known[ka + pos[(mb + k) * 2] * w + pos[(mb + k) * 2 + 1]] = ti.cast(2, ti.i8)
+                        _set(known, unk, twos, ka, ua, pos[(mb + k) * 2] * w + pos[(mb + k) * 2 + 1], 2)
                 for k in range(n_agents):
                     if k != i and memb[mb + k] != 0:
                         kb = nb + k * hw
-                        for x in range(hw):
-                            known[kb + x] = known[ka + x]
+                        ub2 = (mb + k) * nw
+                        for q in range(nw):
+                            diff = (unk[ub2 + q] & ~unk[ua + q]) | (twos[ub2 + q] ^ twos[ua + q])
+                            unk[ub2 + q] = unk[ua + q]
+                            twos[ub2 + q] = twos[ua + q]
+                            while diff != 0:
+                                low, j = _low_bit(diff)
+                                diff ^= low
+                                known[kb + q * 64 + j] = known[ka + q * 64 + j]
                 # -- the distinct-goals rule: goals held in the group are taken
                 use = 0
                 if distinct != 0:
                     unknown_count = 0
-                    for x in range(hw):
-                        if known[ka + x] == -1 and target[db + x] != 0:
-                            unknown_count += 1
+                    for q in range(nw):
+                        unknown_count += ti.cast(ti.math.popcnt(unk[ua + q] & tbits[n * nw + q]), ti.i32)
                     if unknown_count >= group_size:
                         use = 1
                     for x in range(hw):
@@ -647,6 +672,17 @@ def _build():
                 cunk[cb + (x >> 6)] |= _bit(x)
 
     @ti.func
+    def _tbits_run(n, target: ti.template(), tbits: ti.template(), h, w):
+        # the bitset of run n's target area
+        hw = h * w
+        nw = (hw + 63) >> 6
+        for q in range(nw):
+            tbits[n * nw + q] = ti.u64(0)
+        for x in range(hw):
+            if target[n * hw + x] != 0:
+                tbits[n * nw + (x >> 6)] |= _bit(x)
+
+    @ti.func
     def _act_run(n, i, nr, nc, known: ti.template(), central: ti.template(), truth: ti.template(),
                  pos: ti.template(), steps_off: ti.template(), moves: ti.template(),
                  comm_bits: ti.template(), reset_stuck, view_range, rng, bits_per_pair,
@@ -757,8 +793,9 @@ def _build():
         comm_bits: ti.template(), moved: ti.template(), active: ti.template(), limit, reset_stuck,
         order: ti.template(), rank: ti.template(), use_rank, view_range, rng, bits_per_pair,
         dist: ti.template(), queue: ti.template(), unk: ti.template(), twos: ti.template(),
-        cunk: ti.template(), n_agents, h, w):
-        # the A agent steps of a goal-mode round: plan towards the goal, then _act_run
+        cunk: ti.template(), n_agents, h, w, rebuild: ti.template()):
+        # the A agent steps of a goal-mode round: plan towards the goal, then _act_run; the
+        # bitsets are built first with rebuild, else they must be up to date
         hw = h * w
         moved[n] = ti.cast(0, ti.i8)
         if active[n] != 0:
@@ -766,7 +803,8 @@ def _build():
             pb = n * n_agents * 2
             db = n * hw
             qb = n * (hw + 1)
-            _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
+            if ti.static(rebuild):
+                _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
             any_moved = 0
             for i in range(n_agents):
                 nr, nc = _plan(known, nb + i * hw, steps_off, limit, dist, db, queue, qb,
@@ -1130,6 +1168,32 @@ def _build():
                     nc = sc + ti.static((0, 0, 1, -1)[k])
         return nr, nc
 
+    @ti.func
+    def _ranks_update(n, region: ti.template(), rank: ti.template(), dirty: ti.template(),
+                      changed: ti.template(), tabs: ti.template(), ts, n_agents, h, w):
+        # the ranks of every region the merge (dirty) or the reassignment (changed) touched;
+        # a region equal to one whose ranks are up to date (an earlier agent's, or an unchanged
+        # one: a group's members hold the same union) takes a copy of them
+        hw = h * w
+        mb = n * n_agents
+        for a in range(n_agents):
+            if dirty[mb + a] != 0 or changed[mb + a] != 0:
+                src = -1
+                for b in range(n_agents):
+                    if src < 0 and b != a and (b < a or (dirty[mb + b] == 0 and changed[mb + b] == 0)):
+                        same = 1
+                        for x in range(hw):
+                            if region[(mb + a) * hw + x] != region[(mb + b) * hw + x]:
+                                same = 0
+                                break
+                        if same != 0:
+                            src = b
+                if src >= 0:
+                    for x in range(hw):
+                        rank[(mb + a) * hw + x] = rank[(mb + src) * hw + x]
+                else:
+                    _ranks_run(n, a, region, rank, tabs, ts, n_agents, h, w)
+
     # ---------------------------------------------------------------- kernels
     @ti.kernel
     def goal_update_k(known: i8, central: i8, region: i8, target: i8, pos: i32, goal: i32,
@@ -1139,14 +1203,18 @@ def _build():
                       dist: i32, queue: i32, taken: i8, unex: i32, ustamp: i32, passno: i32,
                       cost: i32, pcount: i32, cmap: u64, cmap_ok: i32, cvalid: i32, pmemb: i32,
                       sortbuf: i32, ujgr: i64, memb: i32, served: i32, goal_known: i32,
+                      unk: u64, twos: u64, cunk: u64, tbits: u64,
                       n_agents: ti.i32, h: ti.i32, w: ti.i32):
         n_runs = active.shape[0]
         ti.loop_config(serialize=serial)
         for n in range(n_runs):
+            if active[n] != 0:
+                _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
+                _tbits_run(n, target, tbits, h, w)
             _goal_run(n, known, central, region, target, pos, goal, inr, active, rank, use_rank,
                 kind, lam, pi_r2, view_range, distinct, always, start_quirk, keep_central, dist,
                 queue, taken, unex, ustamp, passno, cost, pcount, cmap, cmap_ok, cvalid, pmemb,
-                sortbuf, ujgr, memb, served, goal_known, n_agents, h, w)
+                sortbuf, ujgr, memb, served, goal_known, unk, twos, tbits, n_agents, h, w)
 
     @ti.kernel
     def steps_k(known: i8, central: i8, truth: i8, pos: i32, goal: i32, steps_off: i32,
@@ -1159,7 +1227,7 @@ def _build():
         for n in range(n_runs):
             _steps_run(n, known, central, truth, pos, goal, steps_off, moves, comm_bits, moved,
                 active, limit, reset_stuck, order, rank, use_rank, view_range, rng, bits_per_pair,
-                dist, queue, unk, twos, cunk, n_agents, h, w)
+                dist, queue, unk, twos, cunk, n_agents, h, w, True)
 
     @ti.kernel
     def reassign_k(known: i8, central: i8, region: i8, owner: i16, target: i8, pos: i32,
@@ -1189,7 +1257,7 @@ def _build():
               changed: i8, counts: i64, labels: i32, tabs: i32, dist: i32, queue: i32,
               unk: u64, twos: u64, cunk: u64, taken: i8, unex: i32, ustamp: i32, passno: i32,
               cost: i32, pcount: i32, cmap: u64, cmap_ok: i32, cvalid: i32, pmemb: i32, sortbuf: i32,
-              ujgr: i64, memb: i32, served: i32, goal_known: i32):
+              ujgr: i64, memb: i32, served: i32, goal_known: i32, tbits: u64):
         # the scalars come in ip (int32) and fp (float64): Taichi takes at most 64 arguments
         use_rank = ip[0]
         kind = ip[1]
@@ -1217,10 +1285,14 @@ def _build():
         n_runs = active.shape[0]
         ti.loop_config(serialize=serial)
         for n in range(n_runs):
+            if active[n] != 0:
+                # the bitsets of the maps, kept up to date by every later write
+                _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
+                _tbits_run(n, target, tbits, h, w)
             while active[n] != 0:
                 _steps_run(n, known, central, truth, pos, goal, steps_off, moves, comm_bits, moved,
                            active, limit, reset_stuck, order, prank, use_prank, view_range, rng,
-                           bits_per_pair, dist, queue, unk, twos, cunk, n_agents, h, w)
+                           bits_per_pair, dist, queue, unk, twos, cunk, n_agents, h, w, False)
                 _inrange_run(n, pos, inr, rng, n_agents)
                 for a in range(n_agents):
                     dirty[n * n_agents + a] = ti.cast(0, ti.i8)
@@ -1229,13 +1301,12 @@ def _build():
                 _reassign_run(n, known, central, region, owner, target, pos, active, union, changed,
                               counts, labels, dist, queue, n_agents, h, w)
                 if use_rank != 0:
-                    for a in range(n_agents):
-                        if dirty[n * n_agents + a] != 0 or changed[n * n_agents + a] != 0:
-                            _ranks_run(n, a, region, rank, tabs, ts, n_agents, h, w)
+                    _ranks_update(n, region, rank, dirty, changed, tabs, ts, n_agents, h, w)
                 _goal_run(n, known, central, region, target, pos, goal, inr, active, rank, use_rank,
                           kind, lam, pi_r2, view_range, distinct, always, 0, keep_central, dist,
                           queue, taken, unex, ustamp, passno, cost, pcount, cmap, cmap_ok, cvalid,
-                          pmemb, sortbuf, ujgr, memb, served, goal_known, n_agents, h, w)
+                          pmemb, sortbuf, ujgr, memb, served, goal_known, unk, twos, tbits, n_agents,
+                          h, w)
                 rounds[n] += 1
                 if moved[n] == 0:
                     idle[n] += 1
@@ -1295,9 +1366,10 @@ def _build():
                                 if ti.atomic_or(slot_busy[k], 1) == 0:
                                     slot = k
                 hmb = slot * HEAT_SLOT
+                # the bitsets of the maps, kept up to date by every later write
+                _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
                 while active[n] != 0:
                     moved[n] = ti.cast(0, ti.i8)
-                    _bits_run(n, known, central, unk, twos, cunk, n_agents, h, w)
                     any_moved = 0
                     for i in range(n_agents):
                         nr, nc = _hedac_next(n, i, known, steps_off, thr, region, pos, hgoal, rank,
@@ -1315,9 +1387,7 @@ def _build():
                     _reassign_run(n, known, central, region, owner, target, pos, active, union,
                                   changed, counts, labels, dist, queue, n_agents, h, w)
                     if use_rank != 0:
-                        for a in range(n_agents):
-                            if dirty[n * n_agents + a] != 0 or changed[n * n_agents + a] != 0:
-                                _ranks_run(n, a, region, rank, tabs, ts, n_agents, h, w)
+                        _ranks_update(n, region, rank, dirty, changed, tabs, ts, n_agents, h, w)
                     rounds[n] += 1
                     if moved[n] == 0:
                         idle[n] += 1
@@ -1345,7 +1415,8 @@ def _build():
     AU = (np.dtype(np.uint64), 1)
     _K["goal_update"] = _Launcher(goal_update_k, (
         A8, A8, A8, A8, A32, A32, A8, A8, A32, int, int, float, float, int, int, int, int, int,
-        A32, A32, A8, A32, A32, A32, A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32, int, int, int))
+        A32, A32, A8, A32, A32, A32, A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32,
+        AU, AU, AU, AU, int, int, int))
     _K["steps"] = _Launcher(steps_k, (
         A8, A8, A8, A32, A32, A32, A64, A64, A8, A8, int, int, A32, A32, int, int, int, int,
         A32, A32, AU, AU, AU, int, int, int))
@@ -1356,7 +1427,7 @@ def _build():
     _K["run"] = _Launcher(run_k, (
         A8, A8, A8, A8, A16, A8, A32, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A32,
         A32, A32, AF, A8, A8, A32, AU, A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A8, A32, A32, A32,
-        A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32))
+        A32, A32, AU, A32, A32, A32, A32, A64, A32, A32, A32, AU))
     _K["hedac_run"] = _Launcher(hedac_run_k, (
         A8, A8, A8, A8, A16, A8, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A32, AF, A8,
         A8, A32, AU, A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A32, A32, AF))
@@ -1415,6 +1486,13 @@ class GoalUpdate:
         self.memb = np.empty(b * a, dtype=np.int32)
         self.served = np.empty(b * a, dtype=np.int32)
         self.goal_known = np.empty(b * a, dtype=np.int32)
+        nw = (hw + 63) // 64
+        # the maps' bitsets (unknown cells, agent marks), the central map's unknown cells and
+        # the target area's, built at each call (RunLoop keeps its own up to date)
+        self.unk = np.empty(b * a * nw, dtype=np.uint64)
+        self.twos = np.empty(b * a * nw, dtype=np.uint64)
+        self.cunk = np.empty(b * nw, dtype=np.uint64)
+        self.tbits = np.empty(b * nw, dtype=np.uint64)
         self._none = np.zeros(1, dtype=np.int32)
 
     def __call__(self, known, central, region, target, pos, goal, in_range, active, rank=None, *,
@@ -1434,7 +1512,8 @@ class GoalUpdate:
             int(distinct), int(always), int(start_quirk), int(keep_central),
             self.dist, self.queue, self.taken, self.unex, self.ustamp, self.passno, self.cost,
             self.pcount, self.cmap, self.cmap_ok, self.cvalid, self.pmemb, self.sortbuf,
-            self.ujgr, self.memb, self.served, self.goal_known, a, h, w)
+            self.ujgr, self.memb, self.served, self.goal_known, self.unk, self.twos, self.cunk,
+            self.tbits, a, h, w)
 
 
 class AgentSteps:
@@ -1592,7 +1671,7 @@ class RunLoop:
             self.dirty,
             ra.changed, ra.counts, ra.labels, self.ranks.tabs, st.dist, st.queue, st.unk, st.twos,
             st.cunk, g.taken, g.unex, g.ustamp, g.passno, g.cost, g.pcount, g.cmap, g.cmap_ok,
-            g.cvalid, g.pmemb, g.sortbuf, g.ujgr, g.memb, g.served, g.goal_known)
+            g.cvalid, g.pmemb, g.sortbuf, g.ujgr, g.memb, g.served, g.goal_known, g.tbits)
         return self.curve.reshape(b, self.cap)
 
 
