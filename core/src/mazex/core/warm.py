@@ -2,10 +2,10 @@
 
     python -m mazex.core.warm
 
-``make`` runs it after installing. The fused whole-run kernel takes a couple of minutes to compile
-on a small machine, twice (for several threads and for one; ``MAZEX_ADVANCED_OPT=0`` cuts that to
-about ten seconds for runs about 20% slower); every later process, each study worker included,
-loads it from the cache in a few seconds.
+``make`` runs it after installing. The fused whole-run kernels take a few minutes to compile on a
+small machine, twice (for several threads and for one, side by side; ``MAZEX_ADVANCED_OPT=0``
+cuts that to under a minute for runs about 20% slower); every later process, each study worker
+included, loads them from the cache in a few seconds.
 """
 
 from __future__ import annotations
@@ -30,19 +30,23 @@ def warm() -> float:
 
 
 def main() -> int:
-    """Warm this process's variant, then the one-thread variant in a child (one Taichi thread
-    compiles the outer loops serially: the study's workers and ``MAZEX_THREADS=1`` runs)."""
+    """Warm this process's variant and, at the same time, the one-thread variant in a child (one
+    Taichi thread compiles the outer loops serially: the study's workers and ``MAZEX_THREADS=1``
+    runs); each compiles on one core."""
     import os
     import subprocess
 
     print("compiling the kernels once (cached by Taichi for later processes) ...", file=sys.stderr)
-    seconds = warm()
+    t0 = time.perf_counter()
+    child = None
     if os.environ.get("MAZEX_THREADS") != "1":
-        t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "from mazex.core.warm import warm; warm()"], check=True,
-                       env={**os.environ, "MAZEX_THREADS": "1"})
-        seconds += time.perf_counter() - t0
-    print(f"kernels ready in {seconds:.0f} s", file=sys.stderr)
+        child = subprocess.Popen([sys.executable, "-c", "from mazex.core.warm import warm; warm()"],
+                                 env={**os.environ, "MAZEX_THREADS": "1"})
+    warm()
+    if child is not None and child.wait() != 0:
+        print("error: compiling the one-thread kernels failed", file=sys.stderr)
+        return 1
+    print(f"kernels ready in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return 0
 
 
