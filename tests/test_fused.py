@@ -32,6 +32,7 @@ CASES = [
     ("hedac", {}),
     ("hedac", {"anti_collision": "false", "tie_order": "row-major"}),
     ("hedac", {"alpha": "2.5", "iterations": "7"}),
+    ("hedac", {"alpha": "0.5", "iterations": "40"}),
     ("hedac", {"partitioner": "none"}),
 ]
 

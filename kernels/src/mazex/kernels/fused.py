@@ -1148,7 +1148,7 @@ def _build():
             htg[tb + 2 * k] = ti.select(ok, rr, -1)
             htg[tb + 2 * k + 1] = ti.select(ok, cc, -1)
         found = heat_one(hmb, hsb, known, ka, steps_off, ka, thr, region, ka, sr, sc, htg, tb, 4,
-                         hval, n * 4, alpha, big_t, h, w)
+                         hval, n * 4, alpha, big_t, h, w, True)
         nr = sr
         nc = sc
         fr = -1

@@ -37,6 +37,12 @@ One kernel launch does it all, per run: the masked map (the known map with anti-
 out-of-region cells as walls, padded with a ring of walls), hedac's source strength ``S`` (the
 masked map's known cells), whether an unknown cell is reachable from the agent's cell (which
 decides hedac's fallback), the cone, the list, the sweeps and the targets' values.
+
+hedac's whole-run kernel (:class:`mazex.kernels.fused.HedacLoop`) asks the same function only which
+neighbour holds the largest value (``decide``, see :func:`heat_funcs`): it stops as soon as a
+bound on the remaining change of the values settles that, after about 20 sweeps instead of about
+57, and falls back on the exact values where it cannot. ``tests/test_fused.py`` checks that whole
+runs come out identical to the exact path's.
 """
 
 import os
@@ -72,12 +78,26 @@ def heat_funcs(cap_g: int, cap_s: int):
     ``tree`` the fields' SNode tree.
 
     ``heat_one(mb, sb, known, kb, blocked, bb, thr, region, rb, hr, hc, targets, tb, n_targets,
-    vals, vb, alpha, big_t, h, w)``: the grid's known map at ``known[kb:]``, its blocked cells
-    where ``blocked[bb + cell] > thr``, its region at ``region[rb:]``, the agent's cell ``(hr,
-    hc)`` (on the grid) and ``n_targets`` targets as (row, col) pairs at ``targets[tb:]``. The
-    values go to ``vals[vb:]`` (0 for a target off the grid, all 0 when nothing is reachable);
-    it returns 1 when an unknown cell is reachable, else 0. Its scratch: the grid entries ``mb
-    .. mb + (H + 2) * (W + 2)`` and the slots ``sb .. sb + H * W + n_targets``.
+    vals, vb, alpha, big_t, h, w, decide)``: the grid's known map at ``known[kb:]``, its blocked
+    cells where ``blocked[bb + cell] > thr``, its region at ``region[rb:]``, the agent's cell
+    ``(hr, hc)`` (on the grid) and ``n_targets`` targets as (row, col) pairs at ``targets[tb:]``.
+    The values go to ``vals[vb:]`` (0 for a target off the grid, all 0 when nothing is
+    reachable); it returns 1 when an unknown cell is reachable, else 0. Its scratch: the grid
+    entries ``mb .. mb + (H + 2) * (W + 2)`` and the slots ``sb .. sb + H * W + n_targets``.
+
+    With ``decide`` (a compile-time flag) it answers only hedac's question, which target (on the
+    grid) holds the largest value, the first of equal ones: ``vals`` then holds 1 there and 0
+    elsewhere. It stops sweeping as soon as the answer is certain. The Jacobi update is a
+    contraction: with ``rho = 4 / (4 + alpha)`` and ``d_t`` the largest change of sweep ``t``,
+    later sweeps move any value by at most ``rho d_t / (1 - rho)``, plus the rounding of each
+    remaining sweep (each value is formed by four additions of non-negative terms and one
+    division, so within 6 units of 2**-53 of its exact update, the field is below
+    ``U = S / alpha``). The targets' next values, formed from ``u_t``, then lie within ``R`` of
+    their values at sweep ``T``, ``R = (rho d_t + (T - t + 2) 16 2**-53 U) / (1 - rho)`` (a
+    generous bound); once the largest is more than ``2 R`` above every other, it stays the
+    largest. Otherwise (values that stay close, ties) the sweeps go on to the fixed point or
+    ``T`` and the answer comes from the exact values, as without ``decide``. A single target is
+    the answer without any sweep.
     """
     ti = ensure_init()
     fb = ti.FieldsBuilder()
@@ -139,11 +159,12 @@ def heat_funcs(cap_g: int, cap_s: int):
         return (u[nb0[j]] + u[nb1[j]] + u[nb2[j]] + u[nb3[j]] + sv[j]) / dv[j]
 
     @ti.func
-    def _sweep(u_in: ti.template(), u_out: ti.template(), lo, hi):
+    def _sweep(u_in: ti.template(), u_out: ti.template(), lo, hi, track: ti.template()):
         # u_out = one Jacobi update of u_in on slots lo..hi-1; returns the first of them whose
-        # value changed (hi if none). Four values are formed before any is stored: one reload of
-        # the root pointer per four, and the backend packs their sums and divisions into 4-wide
-        # operations (each lane in the same order, so the same bits).
+        # value changed (hi if none) and, with track, the largest change (else 0). Four values
+        # are formed before any is stored: one reload of the root pointer per four, and the
+        # backend packs their sums and divisions into 4-wide operations (each lane in the same
+        # order, so the same bits).
         n4 = (hi - lo) // 4
         for q in range(n4):
             j = lo + 4 * q
@@ -158,16 +179,24 @@ def heat_funcs(cap_g: int, cap_s: int):
         for j in range(lo + 4 * n4, hi):
             u_out[j] = _value(u_in, j)
         first = hi
-        for j in range(lo, hi):
-            if u_out[j] != u_in[j]:
-                first = j
-                break
-        return first
+        dmax = 0.0
+        if ti.static(track):
+            for j in range(lo, hi):
+                d = ti.abs(u_out[j] - u_in[j])
+                if d > 0.0 and first == hi:
+                    first = j
+                dmax = ti.max(dmax, d)
+        else:
+            for j in range(lo, hi):
+                if u_out[j] != u_in[j]:
+                    first = j
+                    break
+        return first, dmax
 
     @ti.func
     def heat_one(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
                  region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
-                 vals: ti.template(), vb, alpha, big_t, h, w):
+                 vals: ti.template(), vb, alpha, big_t, h, w, decide: ti.template()):
         hw = h * w
         wp = w + 2
         m1 = hw + n_targets + 1
@@ -303,34 +332,82 @@ def heat_funcs(cap_g: int, cap_s: int):
             ua[zero] = 0.0
             ub[zero] = 0.0
 
+            # with decide: the target that will hold the largest value, as soon as that is
+            # certain (see decide_bound); a single target needs no sweep at all
+            decided = 0
+            best = -1
+            if ti.static(decide):
+                n_valid = 0
+                for k in range(n_targets):
+                    if _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                        n_valid += 1
+                        best = k
+                if n_valid <= 1:
+                    decided = 1
+            rho = 4.0 / (4.0 + alpha) * (1.0 + 1e-12)
+            u_max = s_val / alpha * (1.0 + 1e-6)
             # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc)
             last = 0
             k_chg = 0
             for t in range(1, big_t):
+                if decided != 0:
+                    break
                 lo = sb + lvl[sb + ti.max(k_chg - 1, 0)]
                 hi = sb + lvl[sb + ti.min(t, n_lvl)]
                 first = hi
+                dmax = 0.0
                 if t % 2 == 1:
-                    first = _sweep(ua, ub, lo, hi)
+                    first, dmax = _sweep(ua, ub, lo, hi, decide)
                 else:
-                    first = _sweep(ub, ua, lo, hi)
+                    first, dmax = _sweep(ub, ua, lo, hi, decide)
                 last = t
                 if first == hi:
                     break  # a fixed point: u_T = ... = u_t
+                if ti.static(decide):
+                    # the targets' next values from u_t, and how far they can still move
+                    bound = (rho * dmax * (1.0 + 1e-9) + ti.cast(big_t - t + 2, ti.f64) * 16.0
+                             * 1.1102230246251565e-16 * u_max) / (1.0 - rho)
+                    vb_best = -1.0
+                    b = -1
+                    for k in range(n_targets):
+                        if _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                            v = 0.0
+                            if t % 2 == 1:
+                                v = _value(ub, sb + hw + k)
+                            else:
+                                v = _value(ua, sb + hw + k)
+                            vals[vb + k] = v
+                            if v > vb_best:
+                                vb_best = v
+                                b = k
+                    apart = 1
+                    for k in range(n_targets):
+                        if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                            if not (vb_best - vals[vb + k] > 2.0 * bound):
+                                apart = 0
+                    if apart != 0:
+                        decided = 1
+                        best = b
                 # k_chg: the level of slot first, at or above the window's lowest
                 k_chg = ti.max(k_chg - 1, 0)
                 while lvl[sb + k_chg + 1] <= first - sb:
                     k_chg += 1
-            # sweep T at the targets, from u_{T-1} = u_last
-            for k in range(n_targets):
-                if _target(targets, tb + 2 * k, h, w, wp) >= 0:
-                    t_s = sb + hw + k
-                    v = 0.0
-                    if last % 2 == 0:
-                        v = _value(ua, t_s)
-                    else:
-                        v = _value(ub, t_s)
-                    vals[vb + k] = v
+            if decided != 0:
+                # the decision only: 1 at the target that will hold the largest value
+                for k in range(n_targets):
+                    vals[vb + k] = ti.select(k == best, 1.0, 0.0)
+            else:
+                # sweep T at the targets, from u_{T-1} = u_last
+                for k in range(n_targets):
+                    vals[vb + k] = 0.0
+                    if _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                        t_s = sb + hw + k
+                        v = 0.0
+                        if last % 2 == 0:
+                            v = _value(ua, t_s)
+                        else:
+                            v = _value(ub, t_s)
+                        vals[vb + k] = v
         return found
 
     return heat_one, tree
@@ -380,7 +457,7 @@ def _build(n_grid: int, n_slot: int):
                 # run n's part of the scratch: grid entries from n * (g + 1), slots from n * m1
                 found = heat_one(n * (g + 1), n * m1, known, n * hw, blocked, n * hw, 0, region,
                                  n * hw, hr, hc, targets, 2 * n * n_targets, n_targets, vals,
-                                 n * n_targets, alpha, iterations, h, w)
+                                 n * n_targets, alpha, iterations, h, w, False)
                 reach[n] = ti.cast(found, ti.i8)
 
     launch = _Launcher(heat_at_k, (A8, A8, A8, A32, A32, int, float, int, A8, A8, AF, int, int))
