@@ -30,6 +30,7 @@ operations (no fast math). Whole runs are identical to the reference path (``tes
 
 import math
 import os
+import threading
 
 import numpy as np
 
@@ -52,6 +53,9 @@ _H_P1, _H_P2, _H_P5 = _signed(_XXP1), _signed(_XXP2), _signed(_XXP5)
 _H_LEN2 = _signed(2 ^ (_XXP5 ^ 3527539))  # the length term of a 2-tuple
 
 _K: dict = {}
+# hedac's whole-run launches share the heat scratch fields (a part per thread of one launch): one
+# launch at a time
+_HEAT_LOCK = threading.Lock()
 
 #: hedac's whole-run kernel holds each run's heat scratch in a part of this many grid entries:
 #: grids up to (H + 2) * (W + 2) + 1 <= HEAT_SLOT cells (about 179 x 179); larger ones take the
@@ -1727,7 +1731,7 @@ class HedacLoop:
                  comm_bits=(s.comm_bits, np.int64), rounds=(s.rounds, np.int32),
                  idle_rounds=(s.idle_rounds, np.int32), region=(s.region, np.bool_),
                  active=(s.active, np.bool_), completed=(s.completed, np.bool_))
-        st, ra = self.steps, self.reassign
+        st = self.steps
         self.curve[:] = 0
         self.goal[:] = -1
         ip = np.array([int(rank is not None), st.view_range, -1 if limit is None else int(limit),
@@ -1735,6 +1739,12 @@ class HedacLoop:
                        int(stop_when_idle), int(round_cap), self.cap, self.ranks.table, a, h, w,
                        -1 if idle_limit is None else int(idle_limit), self.iterations,
                        int(self.anti)], dtype=np.int32)
+        with _HEAT_LOCK:
+            self._launch(k, s, target, target_cells, rank, ip)
+        return self.curve.reshape(b, self.cap)
+
+    def _launch(self, k, s, target, target_cells, rank, ip) -> None:
+        st, ra = self.steps, self.reassign
         k["hedac_run"](
             s.known.reshape(-1), s.central.reshape(-1), _flat(s.truth, np.int8),
             s.region.reshape(-1).view(np.int8), _flat(s.owner, np.int16), _flat(target, np.int8),
@@ -1744,4 +1754,3 @@ class HedacLoop:
             np.array([self.alpha], dtype=np.float64), st.moved, self.inr, self.grp, self.rbits,
             self.dirty, ra.changed, ra.counts, ra.labels, self.ranks.tabs, st.dist, st.queue,
             st.unk, st.twos, st.cunk, self.goal, self.tg, self.vals)
-        return self.curve.reshape(b, self.cap)

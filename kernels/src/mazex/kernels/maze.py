@@ -1,11 +1,12 @@
-"""The maze generator's sequential steps (SPEC section 2) in one Taichi kernel.
+"""The maze generator's sequential steps (SPEC section 2) in Taichi kernels.
 
 :func:`mazex.core.maze.generate_maze` draws every random number with numpy, in the reference's
-order, and hands them to :func:`build_maze`, which runs the randomised depth-first walk, opens the
-loops, rewalls the border and un-traps, each exactly as the step-by-step Python version did
-(``tests/test_maze.py`` compares digests of its mazes). The walk and the un-trapping pass are
-sequential by nature, about a millisecond of Python per 30 x 30 maze; here they take a few
-microseconds.
+order. :func:`walk` runs the randomised depth-first walk from the drawn permutations; numpy opens
+the loops; :func:`untrap` rewalls the border, un-traps and rewalls again, each exactly as the
+step-by-step Python version did (``tests/test_maze.py`` compares digests of its mazes, and the
+kernels against the Python steps in :mod:`mazex.kernels.reference`). The walk and the
+un-trapping pass are sequential by nature, most of a millisecond of Python per 30 x 30 maze; here
+they take microseconds.
 """
 
 import numpy as np
@@ -105,91 +106,6 @@ def _build():
     A32 = (np.dtype(np.int32), 1)
     _K["walk"] = _Launcher(walk_k, (A32, A8, A32, A32, int, int, int))
     _K["untrap"] = _Launcher(untrap_k, (A8, int, int, int))
-    return _K
-    ti = ensure_init()
-    from mazex.kernels.ops import _Launcher
-
-    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
-    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
-
-    @ti.func
-    def _rewall(g: ti.template(), gh, gw):
-        for c in range(gw):
-            g[c] = ti.cast(WALL, ti.i8)
-            g[(gh - 1) * gw + c] = ti.cast(WALL, ti.i8)
-        for r in range(gh):
-            g[r * gw] = ti.cast(WALL, ti.i8)
-            g[r * gw + gw - 1] = ti.cast(WALL, ti.i8)
-
-    @ti.kernel
-    def walk_k(perms: i32, g: i8, stack: i32, out: i32, h: ti.i32, w: ti.i32, reenter: ti.i32):
-        ti.loop_config(serialize=True)
-        for _ in range(1):
-            gh = 2 * h + 1
-            gw = 2 * w + 1
-            n_steps = perms.shape[0] // 4
-            for x in range(gh * gw):
-                g[x] = ti.cast(WALL, ti.i8)
-            if reenter == 0:
-                g[gw + 1] = ti.cast(FREE, ti.i8)
-            # the walk over the lattice: at each step the first direction of the step's
-            # permutation that leads to a walled lattice cell, else back
-            stack[0] = 0
-            sp = 1
-            step = 0
-            while sp > 0 and step < n_steps:
-                cur = stack[sp - 1]
-                x = ti.raw_div(cur, w)
-                y = cur - x * w
-                moved = 0
-                for j in range(4):
-                    if moved == 0:
-                        k = perms[step * 4 + j]
-                        dx = 0
-                        dy = 0
-                        if k == 0:
-                            dx = 1
-                        elif k == 1:
-                            dx = -1
-                        elif k == 2:
-                            dy = 1
-                        else:
-                            dy = -1
-                        nx = x + dx
-                        ny = y + dy
-                        if 0 <= nx < h and 0 <= ny < w:
-                            if g[(2 * nx + 1) * gw + 2 * ny + 1] == WALL:
-                                g[(2 * nx + 1) * gw + 2 * ny + 1] = ti.cast(FREE, ti.i8)
-                                g[(2 * x + 1 + dx) * gw + 2 * y + 1 + dy] = ti.cast(FREE, ti.i8)
-                                stack[sp] = nx * w + ny
-                                sp += 1
-                                moved = 1
-                step += 1
-                if moved == 0:
-                    sp -= 1
-            out[0] = step
-            out[1] = sp  # 0: the walk ended
-
-    @ti.kernel
-    def untrap_k(g: i8, gh: ti.i32, gw: ti.i32, untrap: ti.i32):
-        ti.loop_config(serialize=True)
-        for _ in range(1):
-            _rewall(g, gh, gw)
-            # in place, row-major: a cell walled in on four sides opens them
-            if untrap != 0:
-                for r in range(1, gh - 1):
-                    for c in range(1, gw - 1):
-                        i = r * gw + c
-                        if g[i + gw] != 0 and g[i - gw] != 0 and g[i + 1] != 0 and g[i - 1] != 0:
-                            g[i + gw] = ti.cast(FREE, ti.i8)
-                            g[i - gw] = ti.cast(FREE, ti.i8)
-                            g[i + 1] = ti.cast(FREE, ti.i8)
-                            g[i - 1] = ti.cast(FREE, ti.i8)
-            _rewall(g, gh, gw)
-
-    A8 = (np.dtype(np.int8), 1)
-    A32 = (np.dtype(np.int32), 1)
-    _K["maze"] = _Launcher(maze_k, (A32, A8, A8, A32, A32, A32, int, int, int, int))
     return _K
 
 
