@@ -186,6 +186,21 @@ def _build():
         return unex[db + x]
 
     @ti.func
+    def _nearer(dist: ti.template(), db, r, c, h, w):
+        # the first neighbour (down, up, right, left) one step nearer the BFS source
+        d = dist[db + r * w + c]
+        nr = -1
+        nc = -1
+        for k in ti.static(range(4)):
+            rr = r + ti.static((1, -1, 0, 0)[k])
+            cc = c + ti.static((0, 0, 1, -1)[k])
+            if nr < 0 and 0 <= rr < h and 0 <= cc < w:
+                if dist[db + rr * w + cc] == d - 1:
+                    nr = rr
+                    nc = cc
+        return nr, nc
+
+    @ti.func
     def _trace_unex(known: ti.template(), ka, dist: ti.template(), db, unex: ti.template(),
                     ustamp: ti.template(), stamp, r0, c0, view_range, h, w):
         # sum of Unex over the shortest path traced back from (r0, c0), both ends, stepping to
@@ -194,18 +209,7 @@ def _build():
         c = c0
         total = ti.cast(_unex_get(known, ka, unex, ustamp, db, r * w + c, stamp, view_range, h, w), ti.i64)
         while dist[db + r * w + c] > 0:
-            d = dist[db + r * w + c]
-            nr = -1
-            nc = -1
-            for k in ti.static(range(4)):
-                rr = r + ti.static((1, -1, 0, 0)[k])
-                cc = c + ti.static((0, 0, 1, -1)[k])
-                if nr < 0 and 0 <= rr < h and 0 <= cc < w:
-                    if dist[db + rr * w + cc] == d - 1:
-                        nr = rr
-                        nc = cc
-            r = nr
-            c = nc
+            r, c = _nearer(dist, db, r, c, h, w)
             total += ti.cast(_unex_get(known, ka, unex, ustamp, db, r * w + c, stamp, view_range, h, w), ti.i64)
         return total
 
@@ -1103,18 +1107,7 @@ def _build():
             r = gr
             c = gc
             while dist[db + r * w + c] > 1:
-                d = dist[db + r * w + c]
-                br = -1
-                bc = -1
-                for k in ti.static(range(4)):
-                    rr = r + ti.static((1, -1, 0, 0)[k])
-                    cc = c + ti.static((0, 0, 1, -1)[k])
-                    if br < 0 and 0 <= rr < h and 0 <= cc < w:
-                        if dist[db + rr * w + cc] == d - 1:
-                            br = rr
-                            bc = cc
-                r = br
-                c = bc
+                r, c = _nearer(dist, db, r, c, h, w)
             fr = r
             fc = c
         return fr, fc
