@@ -1191,6 +1191,52 @@ def _build():
                 else:
                     _ranks_run(n, a, region, rank, tabs, ts, n_agents, h, w)
 
+    @ti.func
+    def _regions_round(n, known: ti.template(), central: ti.template(), region: ti.template(),
+                       owner: ti.template(), target: ti.template(), pos: ti.template(),
+                       active: ti.template(), rank: ti.template(), use_rank, merge_on, union, rng,
+                       inr: ti.template(), dirty: ti.template(), grp: ti.template(),
+                       rbits: ti.template(), changed: ti.template(), counts: ti.template(),
+                       labels: ti.template(), tabs: ti.template(), ts, dist: ti.template(),
+                       queue: ti.template(), n_agents, h, w):
+        # the end of a round before any goal update (Engine.end_of_round): who is in range,
+        # voronoi's merge, reassignment (and the central known count), the changed regions' ranks
+        _inrange_run(n, pos, inr, rng, n_agents)
+        for a in range(n_agents):
+            dirty[n * n_agents + a] = ti.cast(0, ti.i8)
+        if merge_on != 0:
+            _merge_run(n, region, inr, active, dirty, grp, rbits, n_agents, h, w)
+        _reassign_run(n, known, central, region, owner, target, pos, active, union, changed,
+                      counts, labels, dist, queue, n_agents, h, w)
+        if use_rank != 0:
+            _ranks_update(n, region, rank, dirty, changed, tabs, ts, n_agents, h, w)
+
+    @ti.func
+    def _close_round(n, rounds: ti.template(), idle: ti.template(), moved: ti.template(),
+                     curve: ti.template(), cap, counts: ti.template(),
+                     target_cells: ti.template(), completed: ti.template(),
+                     active: ti.template(), idle_limit, stop_when_idle, round_cap):
+        # the round's count, the coverage curve, and whether the run ends: complete, idle (at
+        # idle_limit rounds without movement, or with stop_when_idle after one when the limit
+        # is -1) or at the round cap
+        rounds[n] += 1
+        if moved[n] == 0:
+            idle[n] += 1
+        curve[n * cap + rounds[n] - 1] = ti.cast(counts[n], ti.i32)
+        stop = 0
+        if counts[n] == target_cells[n]:
+            completed[n] = ti.cast(1, ti.i8)
+            stop = 1
+        if idle_limit >= 0:
+            if idle[n] >= idle_limit:
+                stop = 1
+        elif stop_when_idle != 0 and moved[n] == 0:
+            stop = 1
+        if rounds[n] >= round_cap:
+            stop = 1
+        if stop != 0:
+            active[n] = ti.cast(0, ti.i8)
+
     # ---------------------------------------------------------------- kernels
     @ti.kernel
     def goal_update_k(known: i8, central: i8, region: i8, target: i8, pos: i32, goal: i32,
@@ -1290,34 +1336,16 @@ def _build():
                 _steps_run(n, known, central, truth, pos, goal, steps_off, moves, comm_bits, moved,
                            active, limit, reset_stuck, order, prank, use_prank, view_range, rng,
                            bits_per_pair, dist, queue, unk, twos, cunk, n_agents, h, w, False)
-                _inrange_run(n, pos, inr, rng, n_agents)
-                for a in range(n_agents):
-                    dirty[n * n_agents + a] = ti.cast(0, ti.i8)
-                if merge_on != 0:
-                    _merge_run(n, region, inr, active, dirty, grp, rbits, n_agents, h, w)
-                _reassign_run(n, known, central, region, owner, target, pos, active, union, changed,
-                              counts, labels, dist, queue, n_agents, h, w)
-                if use_rank != 0:
-                    _ranks_update(n, region, rank, dirty, changed, tabs, ts, n_agents, h, w)
+                _regions_round(n, known, central, region, owner, target, pos, active, rank, use_rank,
+                               merge_on, union, rng, inr, dirty, grp, rbits, changed, counts,
+                               labels, tabs, ts, dist, queue, n_agents, h, w)
                 _goal_run(n, known, central, region, target, pos, goal, inr, active, rank, use_rank,
                           kind, lam, pi_r2, view_range, distinct, always, 0, keep_central, dist,
                           queue, taken, unex, ustamp, passno, cost, pcount, cmap, cmap_ok, cvalid,
                           pmemb, sortbuf, ujgr, memb, served, goal_known, unk, twos, tbits, n_agents,
                           h, w)
-                rounds[n] += 1
-                if moved[n] == 0:
-                    idle[n] += 1
-                curve[n * cap + rounds[n] - 1] = ti.cast(counts[n], ti.i32)
-                stop = 0
-                if counts[n] == target_cells[n]:
-                    completed[n] = ti.cast(1, ti.i8)
-                    stop = 1
-                if stop_when_idle != 0 and moved[n] == 0:
-                    stop = 1
-                if rounds[n] >= round_cap:
-                    stop = 1
-                if stop != 0:
-                    active[n] = ti.cast(0, ti.i8)
+                _close_round(n, rounds, idle, moved, curve, cap, counts, target_cells, completed,
+                             active, -1, stop_when_idle, round_cap)
 
     @ti.kernel
     def hedac_run_k(known: i8, central: i8, truth: i8, region: i8, owner: i16, target: i8,
@@ -1376,32 +1404,11 @@ def _build():
                                               moves, comm_bits, reset_stuck, view_range, rng,
                                               bits_per_pair, unk, twos, cunk, n_agents, h, w)
                     moved[n] = ti.cast(any_moved, ti.i8)
-                    _inrange_run(n, pos, inr, rng, n_agents)
-                    for a in range(n_agents):
-                        dirty[n * n_agents + a] = ti.cast(0, ti.i8)
-                    if merge_on != 0:
-                        _merge_run(n, region, inr, active, dirty, grp, rbits, n_agents, h, w)
-                    _reassign_run(n, known, central, region, owner, target, pos, active, union,
-                                  changed, counts, labels, dist, queue, n_agents, h, w)
-                    if use_rank != 0:
-                        _ranks_update(n, region, rank, dirty, changed, tabs, ts, n_agents, h, w)
-                    rounds[n] += 1
-                    if moved[n] == 0:
-                        idle[n] += 1
-                    curve[n * cap + rounds[n] - 1] = ti.cast(counts[n], ti.i32)
-                    stop = 0
-                    if counts[n] == target_cells[n]:
-                        completed[n] = ti.cast(1, ti.i8)
-                        stop = 1
-                    if idle_limit >= 0:
-                        if idle[n] >= idle_limit:
-                            stop = 1
-                    elif stop_when_idle != 0 and moved[n] == 0:
-                        stop = 1
-                    if rounds[n] >= round_cap:
-                        stop = 1
-                    if stop != 0:
-                        active[n] = ti.cast(0, ti.i8)
+                    _regions_round(n, known, central, region, owner, target, pos, active, rank,
+                                   use_rank, merge_on, union, rng, inr, dirty, grp, rbits, changed,
+                                   counts, labels, tabs, ts, dist, queue, n_agents, h, w)
+                    _close_round(n, rounds, idle, moved, curve, cap, counts, target_cells,
+                                 completed, active, idle_limit, stop_when_idle, round_cap)
                 if ti.static(not serial):
                     ti.atomic_and(slot_busy[slot], 0)
 
