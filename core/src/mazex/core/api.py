@@ -254,10 +254,12 @@ class GoalSelector(Plugin):
 
     def fused_spec(self) -> dict | None:
         """The fused-kernel twin of this selector, or ``None`` (the default: the engine calls
-        :meth:`select`). Only the built-in frontier selectors return one: ``{"kind": name,
-        "tie_order": ..., "lambda": ...}`` names their scoring inside
-        :mod:`mazex.kernels.fused`, which the engine then runs for the whole goal update. A
-        subclass that overrides :meth:`select` gets ``None`` (see :func:`fused_if_unchanged`)."""
+        :meth:`select` or :meth:`next_cells`). Only the built-in selectors return one:
+        ``{"kind": name, "tie_order": ..., "lambda": ...}`` names their scoring inside
+        :mod:`mazex.kernels.fused`, which the engine then runs for the whole goal update (the
+        frontier selectors) or the whole run (``hedac``, with its ``alpha``, ``iterations`` and
+        ``anti_collision``). A subclass that overrides the method the twin replaces gets ``None``
+        (see :func:`fused_if_unchanged`)."""
         return None
 
     def select(self, ctx: GoalContext) -> np.ndarray:
