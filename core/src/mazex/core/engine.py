@@ -140,16 +140,13 @@ class Engine:
         self._fused = None
         if spec is not None:
             self._fused = GoalUpdate(spec["kind"], B, A, (H, W), spec.get("lambda", 0.0), self.R)
-            self._fused_set_order = spec["tie_order"] == "set"
-            self._rank = np.zeros((B, A, H, W), dtype=np.int32)
-            self._rank_region = None
-            self._set_ranks_k = SetRanks(B, A, (H, W))
+            self._tie_ranks(spec["tie_order"])
         # region reassignment and the central known count in one launch
         self._reassign_k = Reassign(B, A, (H, W)) if options.fused else None
         # the agent steps of a round in one launch: goal-mode selectors with the built-in broadcast
-        cspec = comm.fused_spec() if (options.fused and selector.mode == "goal") else None
+        cspec = comm.fused_spec() if options.fused else None
         self._steps = None
-        if cspec is not None:
+        if cspec is not None and selector.mode == "goal":
             self._steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
         # whole runs in one launch: a built-in selector, broadcast and voronoi or none
         pspec = partitioner.fused_spec() if options.fused else None
@@ -160,20 +157,25 @@ class Engine:
             self._loop_merge = bool(pspec["merge"])
         # hedac's whole runs in one launch, likewise (its agent steps with the exchange inside)
         self._hspec = None
-        if options.fused and selector.mode == "move" and pspec is not None and HedacLoop.fits((H, W)):
+        if selector.mode == "move" and cspec is not None and pspec is not None and HedacLoop.fits((H, W)):
             hspec = selector.fused_spec()
-            cspec = comm.fused_spec()
-            if hspec is not None and hspec.get("kind") == "hedac" and cspec is not None:
+            if hspec is not None and hspec.get("kind") == "hedac":
                 self._hspec = hspec
-                self._fused_set_order = hspec["tie_order"] == "set"
-                self._rank = np.zeros((B, A, H, W), dtype=np.int32)
-                self._rank_region = None
-                self._set_ranks_k = SetRanks(B, A, (H, W))
+                self._tie_ranks(hspec["tie_order"])
                 steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
                 self._loop = HedacLoop(steps, self._reassign_k, self._set_ranks_k, self.round_cap,
                                        alpha=hspec["alpha"], iterations=hspec["iterations"],
                                        anti_collision=hspec["anti_collision"])
                 self._loop_merge = bool(pspec["merge"])
+
+    def _tie_ranks(self, tie_order: str) -> None:
+        """Set up the fused kernels' tie ranks: CPython set order of the regions (``set``, kept
+        by :class:`SetRanks`) or row-major."""
+        B, A, H, W = self.B, self.A, self.H, self.W
+        self._fused_set_order = tie_order == "set"
+        self._rank = np.zeros((B, A, H, W), dtype=np.int32)
+        self._rank_region = None
+        self._set_ranks_k = SetRanks(B, A, (H, W))
 
     def _target_area(self) -> np.ndarray:
         """``(B, H, W)`` the interior cells a run must know to complete: the free cells reachable

@@ -1619,7 +1619,32 @@ def set_ranks(region: np.ndarray) -> np.ndarray:
     return rank.reshape(n, h, w)
 
 
-class RunLoop:
+class _WholeRuns:
+    """What the two whole-run launchers share: the end-of-round scratch (who is in range, merge
+    groups and region bitsets, changed regions), the coverage curve, and the state check."""
+
+    def __init__(self, shape: tuple[int, int, int, int], cap: int):
+        batch, agents, h, w = shape
+        self.shape = shape
+        self.cap = int(cap)
+        self.curve = np.zeros(batch * self.cap, dtype=np.int32)
+        self.inr = np.empty(batch * agents * agents, dtype=np.int8)
+        self.grp = np.empty(batch * agents, dtype=np.int32)
+        self.rbits = np.empty(batch * agents * ((h * w + 63) // 64), dtype=np.uint64)
+        self.dirty = np.zeros(batch * agents, dtype=np.int8)
+
+    @staticmethod
+    def _check_state(s) -> None:
+        """The engine state's arrays the launch updates in place must be C-contiguous, of the
+        kernels' dtypes."""
+        _inplace(known=(s.known, np.int8), central=(s.central, np.int8), pos=(s.pos, np.int32),
+                 goal=(s.goal, np.int32), steps_off=(s.steps_off, np.int32), moves=(s.moves, np.int64),
+                 comm_bits=(s.comm_bits, np.int64), rounds=(s.rounds, np.int32),
+                 idle_rounds=(s.idle_rounds, np.int32), region=(s.region, np.bool_),
+                 active=(s.active, np.bool_), completed=(s.completed, np.bool_))
+
+
+class RunLoop(_WholeRuns):
     """Every remaining round of every active run in one launch, for a built-in goal selector
     (:data:`KINDS`), the built-in broadcast model and the voronoi (``merge=True``) or ``none``
     partitioner: :meth:`__call__` advances the state arrays in place to the end of every run and
@@ -1632,16 +1657,8 @@ class RunLoop:
 
     def __init__(self, goal: GoalUpdate, steps: AgentSteps, reassign: Reassign, ranks: SetRanks,
                  cap: int):
-        batch, agents, h, w = goal.shape
-        hw = h * w
+        super().__init__(goal.shape, cap)
         self.goal, self.steps, self.reassign, self.ranks = goal, steps, reassign, ranks
-        self.shape = goal.shape
-        self.cap = int(cap)
-        self.curve = np.zeros(batch * self.cap, dtype=np.int32)
-        self.inr = np.empty(batch * agents * agents, dtype=np.int8)
-        self.grp = np.empty(batch * agents, dtype=np.int32)
-        self.rbits = np.empty(batch * agents * ((hw + 63) // 64), dtype=np.uint64)
-        self.dirty = np.zeros(batch * agents, dtype=np.int8)
 
     def __call__(self, s, target: np.ndarray, target_cells: np.ndarray, rank, *, limit, reset_stuck,
                  order, prank, merge: bool, union: bool, stop_when_idle: bool, round_cap: int,
@@ -1651,11 +1668,7 @@ class RunLoop:
         ``None`` for row-major ties; ``prank`` ``(B, H, W)`` per-run path priorities or ``None``."""
         k = _build()
         b, a, h, w = self.shape
-        _inplace(known=(s.known, np.int8), central=(s.central, np.int8), pos=(s.pos, np.int32),
-                 goal=(s.goal, np.int32), steps_off=(s.steps_off, np.int32), moves=(s.moves, np.int64),
-                 comm_bits=(s.comm_bits, np.int64), rounds=(s.rounds, np.int32),
-                 idle_rounds=(s.idle_rounds, np.int32), region=(s.region, np.bool_),
-                 active=(s.active, np.bool_), completed=(s.completed, np.bool_))
+        self._check_state(s)
         g, st, ra = self.goal, self.steps, self.reassign
         none = g._none
         self.curve[:] = 0
@@ -1679,13 +1692,14 @@ class RunLoop:
         return self.curve.reshape(b, self.cap)
 
 
-class HedacLoop:
+class HedacLoop(_WholeRuns):
     """Every remaining round of every active run of the built-in ``hedac`` selector in one
     launch, with the built-in broadcast model and the voronoi (``merge=True``) or ``none``
     partitioner: :meth:`__call__` advances the state arrays in place to the end of every run and
     returns ``(B, cap)`` int32, the central map's known target cells after each round. Each agent
-    step is hedac's (:mod:`mazex.plugins.hedac`: the heat at the movable neighbours by
-    :mod:`mazex.kernels.heat_cone`'s functions, bit for bit, or its nearest-frontier fallback),
+    step is hedac's (:mod:`mazex.plugins.hedac`: the movable neighbour the heat field favours,
+    settled by :func:`mazex.kernels.heat_cone.heat_funcs`' ``decide`` exactly as the full field
+    settles it, or its nearest-frontier fallback),
     then the move, sensing, exchange and push of :class:`AgentSteps`; the end of a round is
     :class:`RunLoop`'s without the goal update.
 
@@ -1695,17 +1709,10 @@ class HedacLoop:
 
     def __init__(self, steps: AgentSteps, reassign: Reassign, ranks: SetRanks, cap: int, *,
                  alpha: float, iterations: int, anti_collision: bool):
-        batch, agents, h, w = steps.shape
-        hw = h * w
+        super().__init__(steps.shape, cap)
+        batch, agents = steps.shape[:2]
         self.steps, self.reassign, self.ranks = steps, reassign, ranks
-        self.shape = steps.shape
-        self.cap = int(cap)
         self.alpha, self.iterations, self.anti = float(alpha), int(iterations), bool(anti_collision)
-        self.curve = np.zeros(batch * self.cap, dtype=np.int32)
-        self.inr = np.empty(batch * agents * agents, dtype=np.int8)
-        self.grp = np.empty(batch * agents, dtype=np.int32)
-        self.rbits = np.empty(batch * agents * ((hw + 63) // 64), dtype=np.uint64)
-        self.dirty = np.zeros(batch * agents, dtype=np.int8)
         self.goal = np.empty(batch * agents * 2, dtype=np.int32)
         self.tg = np.empty(batch * 8, dtype=np.int32)
         self.vals = np.empty(batch * 4, dtype=np.float64)
@@ -1726,11 +1733,7 @@ class HedacLoop:
         ``stop_when_idle`` rule)."""
         k = _build()
         b, a, h, w = self.shape
-        _inplace(known=(s.known, np.int8), central=(s.central, np.int8), pos=(s.pos, np.int32),
-                 steps_off=(s.steps_off, np.int32), moves=(s.moves, np.int64),
-                 comm_bits=(s.comm_bits, np.int64), rounds=(s.rounds, np.int32),
-                 idle_rounds=(s.idle_rounds, np.int32), region=(s.region, np.bool_),
-                 active=(s.active, np.bool_), completed=(s.completed, np.bool_))
+        self._check_state(s)
         st = self.steps
         self.curve[:] = 0
         self.goal[:] = -1

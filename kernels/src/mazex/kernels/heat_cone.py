@@ -397,9 +397,9 @@ def heat_funcs(cap_g: int, cap_s: int):
                 for k in range(n_targets):
                     vals[vb + k] = ti.select(k == best, 1.0, 0.0)
             else:
-                # sweep T at the targets, from u_{T-1} = u_last
+                # sweep T at the targets, from u_{T-1} = u_last (the others keep their +0.0;
+                # a decision's interim values were written at targets only)
                 for k in range(n_targets):
-                    vals[vb + k] = 0.0
                     if _target(targets, tb + 2 * k, h, w, wp) >= 0:
                         t_s = sb + hw + k
                         v = 0.0
