@@ -16,7 +16,7 @@ import typer
 from typer.core import TyperGroup
 
 from mazex.core import ExperimentConfig, ExploreError, ModelOptions, PluginError
-from mazex.core.experiment import default_selector, run_batch
+from mazex.core.experiment import default_selector, load_kernels, run_batch
 from mazex.core.maps import load_map, map_config, map_factory, parse_starts
 from mazex.core.plugins import default_registry
 
@@ -75,16 +75,6 @@ def parse_params(items: list[str] | None) -> dict[str, str]:
             raise ExploreError(f"--param needs NAME=VALUE, got {item!r}")
         out[key.strip()] = value.strip()
     return out
-
-
-def warm_up(config: ExperimentConfig) -> float:
-    """Run the configuration once on a tiny maze so that a profile leaves out kernel compilation
-    (or loading from Taichi's cache); returns the seconds it took."""
-    t0 = time.perf_counter()
-    tiny = ExperimentConfig(**{**config.__dict__, "size": 7, "agents": min(config.agents, 2),
-                               "obstacle_prob": 0.5})
-    run_batch(tiny, [0])
-    return time.perf_counter() - t0
 
 
 def profile_table(phases: dict, runs: int) -> dict:
@@ -181,8 +171,8 @@ def run(
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
     frames = None
     phases: dict | None = {} if profile else None
-    # kernels compiled or loaded first, so that compute_seconds is the run's own time
-    warm_seconds = warm_up(config)
+    # kernels compiled or loaded first (run_batch would too), to report the seconds it took
+    warm_seconds = load_kernels(config, seed, maze_factory=factory, on_round=animate is not None)
     if animate is not None:
         from mazex.core.animate import run_animated
 

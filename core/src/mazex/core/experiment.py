@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -83,6 +83,54 @@ def validate(config: ExperimentConfig, registry: Registry | None = None, custom_
     return selector, partitioner, comm
 
 
+#: the batches this process has already loaded the kernels of (see :func:`load_kernels`)
+_loaded: set[tuple] = set()
+
+
+def _load_key(config: ExperimentConfig, plugins: tuple, shape: tuple, hooks: tuple) -> tuple:
+    """What decides which kernels a batch compiles or loads: the plugin classes and their
+    parameters, the agent count, the grid shape, the model options but the round cap, and
+    whether per-step or per-round callbacks force the step-by-step loop. Not the seeds, the
+    round cap or the grid's contents."""
+    params = tuple(repr(sorted(p.params.items())) for p in plugins)
+    options = replace(config.options, round_cap=None)
+    return (tuple(type(p) for p in plugins), params, config.agents, shape, options, config.maze,
+            hooks)
+
+
+def load_kernels(config: ExperimentConfig, seed: int, registry: Registry | None = None,
+                 maze_factory: MazeFactory | None = None, on_step: bool = False,
+                 on_round: bool = False) -> float:
+    """Compile or load (from Taichi's cache) every kernel that a batch of ``config`` launches,
+    by running its first ``seed`` for one round; once per process and batch kind (the same
+    plugins, agents, grid shape and options). Returns the seconds it took, 0.0 when already
+    done.
+
+    :func:`run_batch` calls it before it starts its clock, so that ``compute_seconds`` and
+    ``exploration_time`` are the runs' own time, never the kernels' loading (which would
+    otherwise land in the first batch each process runs: a sweep's first chunk per worker).
+
+    :param on_step: the batch will run with a per-step callback (the step-by-step loop).
+    :param on_round: the batch will run with a per-round callback.
+    """
+    import time
+
+    registry = registry or default_registry()
+    plugins = validate(config, registry, custom_maze=maze_factory is not None)
+    shape = grid_shape(config.size) if maze_factory is None else \
+        tuple(np.shape(maze_factory(seed)[0]))
+    key = _load_key(config, plugins, shape, (on_step, on_round))
+    if key in _loaded:
+        return 0.0
+    t0 = time.perf_counter()
+    one_round = replace(config, options=replace(config.options, round_cap=1))
+    _run(one_round, [seed], registry, maze_factory,
+         on_step=(lambda *a: None) if on_step else None,
+         on_round=(lambda *a: None) if on_round else None)
+    _loaded.add(key)
+    return time.perf_counter() - t0
+
+
 def run_batch(config: ExperimentConfig, seeds: Sequence[int], registry: Registry | None = None,
               maze_factory: MazeFactory | None = None, profile: dict | None = None,
               engine_hook: Callable[[Engine], None] | None = None,
@@ -97,12 +145,25 @@ def run_batch(config: ExperimentConfig, seeds: Sequence[int], registry: Registry
     :param engine_hook: called with the engine before it runs (for tests and animations).
     :param on_step: passed to :meth:`Engine.run` (called after every agent step).
     :param on_round: passed to :meth:`Engine.run` (called after the start and every round).
+
+    The kernels the batch needs are compiled or loaded first (:func:`load_kernels`), outside
+    the runs' timing.
     """
     registry = registry or default_registry()
-    selector, partitioner, comm = validate(config, registry, custom_maze=maze_factory is not None)
     seeds = [int(s) for s in seeds]
     if not seeds:
+        validate(config, registry, custom_maze=maze_factory is not None)
         return []
+    load_kernels(config, seeds[0], registry, maze_factory, on_step is not None, on_round is not None)
+    return _run(config, seeds, registry, maze_factory, profile, engine_hook, on_step, on_round)
+
+
+def _run(config: ExperimentConfig, seeds: list[int], registry: Registry,
+         maze_factory: MazeFactory | None, profile: dict | None = None,
+         engine_hook: Callable[[Engine], None] | None = None,
+         on_step=None, on_round=None) -> list[dict[str, Any]]:
+    """:func:`run_batch` without the kernel loading."""
+    selector, partitioner, comm = validate(config, registry, custom_maze=maze_factory is not None)
     grids, starts = [], []
     for seed in seeds:
         if maze_factory is None:

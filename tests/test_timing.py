@@ -1,0 +1,40 @@
+"""Timing measures the runs alone: kernel compilation or loading happens before the clock starts.
+
+A process's first batch used to carry the loading of its kernels in ``compute_seconds`` and
+``exploration_time`` (a sweep's first chunk per worker was about 50 times slower than the rest),
+which corrupted the time figure, the composite index and Copeland."""
+
+import json
+import subprocess
+import sys
+
+_SCRIPT = r"""
+import json, statistics
+from mazex.core import ExperimentConfig, run_batch
+from mazex.core.study.executors import ChunkTask, run_chunk
+cfg = ExperimentConfig(selector=SELECTOR, agents=2, size=15)
+first = [r["compute_seconds"] for r in run_batch(cfg, range(6))]
+again = [r["compute_seconds"] for r in run_batch(cfg, range(6))]
+# a sweep's chunk in a process that has not loaded this configuration's kernels yet
+cfg3 = ExperimentConfig(selector=SELECTOR, agents=3, size=15)
+chunk = [o[2]["exploration_time"] / o[2]["rounds"] for o in run_chunk(ChunkTask(0, cfg3, tuple(range(6)), tuple(range(6))))]
+chunk2 = [o[2]["exploration_time"] / o[2]["rounds"] for o in run_chunk(ChunkTask(0, cfg3, tuple(range(6)), tuple(range(6))))]
+print(json.dumps([statistics.median(first), statistics.median(again),
+                  statistics.median(chunk), statistics.median(chunk2)]))
+"""
+
+
+def _medians(selector: str) -> list[float]:
+    out = subprocess.run([sys.executable, "-c", _SCRIPT.replace("SELECTOR", repr(selector))],
+                         capture_output=True, text=True, timeout=300, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_first_batch_of_a_process_is_timed_like_later_ones():
+    # the same seeds twice in a fresh process: the same work, so the first batch's times are
+    # within noise of the second's (loading the kernels takes about a second or more, the runs
+    # about a millisecond each)
+    for selector in ("nf", "hedac"):
+        first, again, chunk, chunk2 = _medians(selector)
+        assert first <= 3 * again + 0.002, (selector, first, again)
+        assert chunk <= 3 * chunk2 + 0.0005, (selector, chunk, chunk2)
