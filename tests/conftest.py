@@ -3,7 +3,8 @@ import os
 import numpy as np
 import pytest
 
-os.environ.setdefault("MAZEX_THREADS", "2")
+# one Taichi thread: the kernel variant `make` compiles (tests/test_kernel_protocol.py runs two)
+os.environ.setdefault("MAZEX_THREADS", "1")
 
 
 @pytest.fixture(scope="session")

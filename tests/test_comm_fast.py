@@ -13,8 +13,22 @@ import numpy as np
 import pytest
 
 from mazex.core.regions import merge_groups
-from mazex.kernels import broadcast_exchange, region_merge
+from mazex.kernels import exchange_maps, region_merge
 from mazex.kernels import reference as ref
+
+
+def broadcast_exchange(known, pos, comm_range, active=None):
+    """The exchange among pairs within Manhattan distance ``comm_range`` (broadcast's rule)."""
+    return exchange_maps(known, pos, within(pos, comm_range), active)
+
+
+def broadcast_ref(known, pos, comm_range, active=None):
+    return ref.exchange_ref(known, pos, within(np.asarray(pos), comm_range), active)
+
+
+def within(pos, comm_range):
+    pos = np.asarray(pos)
+    return np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1) <= comm_range
 
 VALUES = np.array([-1, 0, 1, 2], dtype=np.int8)
 SHAPES = ((1, 1), (1, 5), (3, 7), (8, 8), (4, 16), (1, 64), (5, 13), (9, 9), (8, 17), (31, 31))
@@ -72,7 +86,7 @@ def test_broadcast_matches_reference_on_random_cases(seed):
         active = None if case % 3 == 0 else rng.random(n) < 0.7
         kn_ref = kn.copy()
         pairs = broadcast_exchange(kn, pos, comm_range, active)
-        pairs_ref = ref.broadcast_ref(kn_ref, pos, comm_range, active)
+        pairs_ref = broadcast_ref(kn_ref, pos, comm_range, active)
         assert np.array_equal(pairs, pairs_ref), (seed, case)
         assert np.array_equal(kn, kn_ref), (seed, case)
 
@@ -87,7 +101,7 @@ def test_broadcast_repeated_calls_match_reference():
         pos = _random_pos(rng, n, a, h, w)
         active = np.array([1, step % 2, 1], dtype=bool)
         p1 = broadcast_exchange(kn, pos, 7, active)
-        p2 = ref.broadcast_ref(kn_ref, pos, 7, active)
+        p2 = broadcast_ref(kn_ref, pos, 7, active)
         assert np.array_equal(p1, p2) and np.array_equal(kn, kn_ref), step
         # some sensing-like writes between the calls
         kn[rng.random(kn.shape) < 0.05] = 0
@@ -210,7 +224,7 @@ def test_region_merge_single_agent_and_rejects_non_bool():
 # ---------------------------------------------------------------- one thread (serialised loops)
 _SERIAL_CHECK = """
 import numpy as np
-from mazex.kernels import broadcast_exchange, region_merge
+from mazex.kernels import exchange_maps, region_merge
 from mazex.kernels import reference as ref
 rng = np.random.default_rng(11)
 for case in range(30):
@@ -219,8 +233,8 @@ for case in range(30):
     pos = np.stack([rng.integers(0, h, (n, a)), rng.integers(0, w, (n, a))], 2)
     act = rng.random(n) < 0.7
     k2 = kn.copy()
-    r = int(rng.integers(0, 9))
-    assert np.array_equal(broadcast_exchange(kn, pos, r, act), ref.broadcast_ref(k2, pos, r, act))
+    inr = rng.random((n, a, a)) < 0.5
+    assert np.array_equal(exchange_maps(kn, pos, inr, act), ref.exchange_ref(k2, pos, inr, act))
     assert np.array_equal(kn, k2)
     reg = rng.random((n, a, h, w)) < 0.3
     inr = rng.random((n, a, a)) < 0.6

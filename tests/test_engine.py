@@ -92,8 +92,7 @@ def test_profile_phases_are_reported():
               profile=prof)
     assert {"sensing", "communication", "regions", "group maps", "distance fields", "selection"} <= set(prof)
     assert all(v >= 0 for v in prof.values())
-    # fused: the start's phases, then every round in one launch
+    # fused: the start and every round in one launch, one phase
     fused = {}
     run_batch(ExperimentConfig(selector="nf", size=15), [0, 1], profile=fused)
-    assert {"sensing", "communication", "regions", "selection", "whole rounds (fused)"} <= set(fused)
-    assert "distance fields" not in fused and "group maps" not in fused
+    assert set(fused) == {"whole rounds (fused)"} and fused["whole rounds (fused)"] > 0

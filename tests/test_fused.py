@@ -1,7 +1,8 @@
 """The fused kernels (whole runs in one launch) give exactly the numpy path's runs.
 
 ``ModelOptions(fused=False)`` makes the engine call each selector's numpy ``select`` (or hedac's
-``next_cells``) per agent (the reference path); the default runs :mod:`mazex.kernels.fused`.
+``next_cells``) per agent (the reference path); the default runs the kernels composed from the
+plugins' kernel forms (:mod:`mazex.kernels.frame`).
 Whole runs must agree in every metric, the coverage curve included, for every built-in selector
 and parameter setting.
 """
@@ -70,7 +71,7 @@ def test_fused_on_a_real_map_with_a_start_quirk_off():
 
 
 def test_a_subclass_with_its_own_scoring_is_not_fused(registry):
-    from mazex.core.api import fused_if_unchanged
+    from mazex.kernels.protocol import form_if_unchanged
 
     lvp_cls = type(registry.create("selector", "cu-lvp"))
 
@@ -78,9 +79,10 @@ def test_a_subclass_with_its_own_scoring_is_not_fused(registry):
         def select(self, ctx):
             return super().select(ctx)
 
-    assert lvp_cls().fused_spec() == {"kind": "cu-lvp", "tie_order": "set", "lambda": 0.2}
-    assert Mine().fused_spec() is None
-    assert fused_if_unchanged(Mine(), lvp_cls, "cu-lvp") is None
+    form = lvp_cls().kernel_form()
+    assert form is not None and form.scalars() == {"lambda": 0.2} and form.tie_order() == "set"
+    assert Mine().kernel_form() is None
+    assert form_if_unchanged(Mine(), lvp_cls, ("select",), type(form)) is None
 
 
 def test_engine_uses_the_fused_path_only_when_asked(registry):
@@ -132,7 +134,7 @@ def test_kernel_set_order_matches_cpython_sets():
     """The in-kernel tie ranks rebuild CPython's set iteration order (tuple hash, probing,
     resizing); checked against the interpreter's own ``list(set(...))`` on many regions."""
     from mazex.core.api import set_order_rank
-    from mazex.kernels.fused import set_ranks
+    from mazex.kernels.frame import set_ranks
 
     rng = np.random.default_rng(7)
     for shape in ((31, 31), (5, 9), (51, 17), (1, 1), (64, 3)):
@@ -171,7 +173,7 @@ def test_whole_runs_in_one_launch_only_for_builtin_models(registry):
 
 def test_hedac_whole_runs_only_for_its_own_step_and_grids_that_fit(registry, monkeypatch):
     from mazex.core.engine import Engine
-    from mazex.kernels import fused as fused_mod
+    from mazex.plugins.hedac import kernel as hedac_kernel
 
     hedac_cls = type(registry.create("selector", "hedac"))
 
@@ -179,9 +181,9 @@ def test_hedac_whole_runs_only_for_its_own_step_and_grids_that_fit(registry, mon
         def next_cells(self, ctx):
             return super().next_cells(ctx)
 
-    assert hedac_cls().fused_spec() == {"kind": "hedac", "tie_order": "set", "alpha": 10.0,
-                                        "iterations": 100, "anti_collision": True}
-    assert Mine().fused_spec() is None
+    assert hedac_cls().kernel_form().scalars() == {"alpha": 10.0, "iterations": 100,
+                                                   "anti_collision": True}
+    assert Mine().kernel_form() is None
     truth = np.ones((2, 9, 9), dtype=np.int8)
     truth[:, 1:8, 1:8] = 0
     truth[1, 4, 2:7] = 1
@@ -193,7 +195,7 @@ def test_hedac_whole_runs_only_for_its_own_step_and_grids_that_fit(registry, mon
 
     whole, own = engine(hedac_cls()), engine(Mine())
     assert whole._loop is not None and own._loop is None
-    monkeypatch.setattr(fused_mod, "HEAT_SLOT", 9 * 9)  # too small a scratch part: step by step
+    monkeypatch.setattr(hedac_kernel, "HEAT_SLOT", 9 * 9)  # too small a scratch part: step by step
     assert engine(hedac_cls())._loop is None
     a, b = whole.run(), own.run()
     for name in ("known", "central", "pos", "region", "steps_off", "moves", "comm_bits", "rounds",

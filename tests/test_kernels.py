@@ -3,8 +3,22 @@
 import numpy as np
 import pytest
 
-from mazex.kernels import bfs, broadcast_exchange, heat_field, trace_path, trace_sums
+from mazex.kernels import bfs, exchange_maps, heat_field, trace_path, trace_sums
 from mazex.kernels import reference as ref
+
+
+def broadcast_exchange(known, pos, comm_range, active=None):
+    """The exchange among pairs within Manhattan distance ``comm_range`` (broadcast's rule)."""
+    return exchange_maps(known, pos, within(pos, comm_range), active)
+
+
+def broadcast_ref(known, pos, comm_range, active=None):
+    return ref.exchange_ref(known, pos, within(np.asarray(pos), comm_range), active)
+
+
+def within(pos, comm_range):
+    pos = np.asarray(pos)
+    return np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1) <= comm_range
 
 from conftest import grid_from
 
@@ -92,7 +106,7 @@ def test_broadcast_matches_reference():
     kn2 = kn.copy()
     active = np.array([1, 0, 1, 1, 1])
     p1 = broadcast_exchange(kn, pos, 5, active)
-    p2 = ref.broadcast_ref(kn2, pos, 5, active)
+    p2 = broadcast_ref(kn2, pos, 5, active)
     assert np.array_equal(p1, p2) and np.array_equal(kn, kn2)
 
 

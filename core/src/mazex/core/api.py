@@ -16,6 +16,8 @@ from typing import Any, Callable, ClassVar
 
 import numpy as np
 
+from mazex.core import streams as _streams
+
 from mazex.core.errors import ExploreError
 
 UNKNOWN, FREE, WALL, AGENT = -1, 0, 1, 2
@@ -124,6 +126,8 @@ class GoalContext:
     :param runs: ``(B,)`` int, the index of each row's run in the engine's batch (the engine only
         passes the runs that choose now, so ``B`` here is their count; a stateful selector can key
         its state by these indices).
+    :param seeds: ``(B,)`` int64, each row's run seed; ``rounds``: ``(B,)`` the rounds it has
+        completed. They key :meth:`uniform`.
     """
 
     agent: int
@@ -137,6 +141,13 @@ class GoalContext:
     view_range: int
     kernels: "Kernels"
     runs: np.ndarray | None = None
+    seeds: np.ndarray | None = None
+    rounds: np.ndarray | None = None
+
+    def uniform(self, salt: int = 0) -> np.ndarray:
+        """``(B,)`` floats in ``[0, 1)`` from each row's run stream for this agent and round
+        (:func:`mazex.core.streams.uniform`): reproducible by seed, whatever the batch."""
+        return _streams.uniform(self.seeds, self.rounds, self.agent, salt)
 
 
 @dataclass
@@ -151,6 +162,8 @@ class MoveContext:
     :param blocked: ``(B, H, W)`` bool, cells the anti-revisit rule forbids this step.
     :param view_range: the sensor range ``R``.
     :param kernels: the batched helpers of :class:`Kernels`.
+    :param seeds: ``(B,)`` run seeds; ``rounds``: ``(B,)`` rounds completed (keys of
+        :meth:`uniform`).
     """
 
     agent: int
@@ -161,6 +174,12 @@ class MoveContext:
     blocked: np.ndarray
     view_range: int
     kernels: "Kernels"
+    seeds: np.ndarray | None = None
+    rounds: np.ndarray | None = None
+
+    def uniform(self, salt: int = 0) -> np.ndarray:
+        """``(B,)`` floats in ``[0, 1)`` from each run's stream for this agent and round."""
+        return _streams.uniform(self.seeds, self.rounds, self.agent, salt)
 
 
 class Kernels:
@@ -252,14 +271,14 @@ class GoalSelector(Plugin):
     region_union: ClassVar[bool] = False
     idle_round_limit: ClassVar[int | None] = None
 
-    def fused_spec(self) -> dict | None:
-        """The fused-kernel twin of this selector, or ``None`` (the default: the engine calls
-        :meth:`select` or :meth:`next_cells`). Only the built-in selectors return one:
-        ``{"kind": name, "tie_order": ..., "lambda": ...}`` names their scoring inside
-        :mod:`mazex.kernels.fused`, which the engine then runs for the whole goal update (the
-        frontier selectors) or the whole run (``hedac``, with its ``alpha``, ``iterations`` and
-        ``anti_collision``). A subclass that overrides the method the twin replaces gets ``None``
-        (see :func:`fused_if_unchanged`)."""
+    def kernel_form(self):
+        """This selector's kernel form (:mod:`mazex.kernels.protocol`: a ``SelectorKernel`` for
+        goal mode, a ``MoveKernel`` for move mode), or ``None`` (the default: the engine calls
+        :meth:`select` or :meth:`next_cells`). With kernel forms of the comm model and the
+        partitioner too, whole runs are one kernel launch. The form must choose exactly as the
+        numpy methods do (compare them with ``ModelOptions(fused=False)``); a subclass that
+        overrides the mirrored method should get ``None``
+        (:func:`mazex.kernels.protocol.form_if_unchanged`)."""
         return None
 
     def select(self, ctx: GoalContext) -> np.ndarray:
@@ -273,7 +292,11 @@ class GoalSelector(Plugin):
 
 
 class Partitioner(Plugin):
-    """Splits the grid into one region per agent and lets regions grow (SPEC section 6)."""
+    """Splits the grid into one region per agent and lets regions grow (SPEC section 6).
+
+    ``self.world`` (:class:`mazex.core.streams.World`: the true grids, the run seeds and rounds,
+    per-run random draws) is set by the engine before the first call.
+    """
 
     kind: ClassVar[str] = "partitioner"
 
@@ -290,11 +313,22 @@ class Partitioner(Plugin):
         """``(B, A, H, W)`` bool first regions; by default agent ``a`` holds ``owner == a``."""
         return owner[:, None] == np.arange(agents, dtype=owner.dtype)[None, :, None, None]
 
-    def fused_spec(self) -> dict | None:
-        """Built-in partitioners return ``{"merge": bool}`` (voronoi's clique merge, or none),
-        which lets the engine run whole runs in one kernel launch (:class:`mazex.kernels.fused.RunLoop`);
-        the default ``None`` keeps its methods in the loop."""
+    def kernel_form(self):
+        """This partitioner's kernel form (a :class:`mazex.kernels.protocol.PartitionKernel`:
+        its merge inside the whole-run kernel), or ``None`` (the default: the engine calls
+        :meth:`merge`)."""
         return None
+
+    def repartition(self, region: np.ndarray, known: np.ndarray, pos: np.ndarray,
+                    active: np.ndarray) -> None:
+        """Redraw regions in place from what the agents know, after each round's :meth:`merge`
+        (before SPEC 6's reassignment). The default does nothing (and the engine skips the call).
+
+        :param region: ``(B, A, H, W)`` bool regions, updated in place.
+        :param known: ``(B, A, H, W)`` int8 the agents' known maps (read only).
+        :param pos: ``(B, A, 2)`` int32 the agents' cells.
+        :param active: ``(B,)`` bool, runs still going.
+        """
 
     def merge(self, region: np.ndarray, in_range: np.ndarray, active: np.ndarray) -> None:
         """Grow regions in place after a round.
@@ -306,7 +340,12 @@ class Partitioner(Plugin):
 
 
 class CommModel(Plugin):
-    """Decides who talks to whom, moves map knowledge and counts its cost (SPEC section 4.5)."""
+    """Decides who talks to whom, moves map knowledge and counts its cost (SPEC section 4.5).
+
+    ``self.world`` (:class:`mazex.core.streams.World`) is set by the engine before
+    :meth:`setup`: the true grids (a radio may depend on the walls between two agents), the run
+    seeds and rounds, and per-run random draws (``self.world.uniform(agent, salt)``).
+    """
 
     kind: ClassVar[str] = "comm"
 
@@ -318,10 +357,10 @@ class CommModel(Plugin):
         """``(B, A, A)`` bool: agents ``a`` and ``b`` can communicate (the diagonal is True)."""
         raise NotImplementedError
 
-    def fused_spec(self) -> dict | None:
-        """The built-in ``broadcast`` model returns ``{"range": ..., "bits_per_pair": ...}``, which
-        lets the engine run a round's agent steps, exchanges included, in one kernel launch
-        (:mod:`mazex.kernels.fused`); the default ``None`` makes it call :meth:`exchange`."""
+    def kernel_form(self):
+        """This comm model's kernel form (a :class:`mazex.kernels.protocol.CommKernel`: its range
+        and cost inside the kernels' agent steps), or ``None`` (the default: the engine calls
+        :meth:`in_range` and :meth:`exchange`)."""
         return None
 
     def exchange(self, known: np.ndarray, pos: np.ndarray, active: np.ndarray) -> np.ndarray:
@@ -477,11 +516,3 @@ def best_by_order(score: np.ndarray, mask: np.ndarray, region: np.ndarray, tie_o
     flat = best.reshape(best.shape[0], -1)
     target = flat.max(axis=1) if maximise else flat.min(axis=1)
     return first_by_order(mask & (best == target[:, None, None]), region, tie_order)
-
-
-def fused_if_unchanged(selector: GoalSelector, cls: type, kind: str, **extra) -> dict | None:
-    """A built-in selector's :meth:`GoalSelector.fused_spec`: the spec for ``kind``, or ``None``
-    when ``selector``'s class overrides ``cls.select`` (its own scoring must then run)."""
-    if type(selector).select is not cls.select:
-        return None
-    return {"kind": kind, "tie_order": selector.params["tie_order"], **extra}

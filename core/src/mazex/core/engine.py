@@ -30,8 +30,9 @@ from mazex.core.api import (
     first_rowmajor,
 )
 from mazex.core.errors import PluginError
+from mazex.core.streams import World
 from mazex.kernels import group_merge, plan, sense
-from mazex.kernels.fused import AgentSteps, GoalUpdate, HedacLoop, Reassign, RunLoop, SetRanks
+from mazex.kernels.frame import AgentSteps, GoalUpdate, Reassign, SetRanks, WholeRun
 from mazex.kernels.ops import _order
 
 _BIG = np.iinfo(np.int32).max
@@ -50,12 +51,14 @@ class ModelOptions:
         even if it already holds an unknown goal, and only served members' goals are withheld by the
         distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
         own pass on its second-best cell).
-    :param fused: run the built-in plugins inside Taichi (:mod:`mazex.kernels.fused`): whole runs
-        in one launch with a built-in selector (``hedac`` on grids up to about 179 x 179),
-        ``broadcast`` and ``voronoi`` or ``none``; otherwise whatever is built in (a goal-mode selector's agent steps with
-        ``broadcast``, the built-in selectors' goal update, region reassignment) one launch a
-        round. The results are those of the step-by-step path (``False``) exactly (tested), so
-        this only switches the implementation. Third-party plugins always take the plugin calls.
+    :param fused: run the plugins' kernel forms inside Taichi (:mod:`mazex.kernels.frame`,
+        :meth:`GoalSelector.kernel_form` and its twins): whole runs, start included, in one launch
+        when the selector, the comm model and the partitioner all have one (a move-mode form
+        within its grid limit); otherwise whatever has one, one launch a round (the goal update
+        of a goal-mode selector's form, the agent steps of a comm model's form, region
+        reassignment), and the rest calls the plugins. The results are those of the step-by-step
+        path (``False``) exactly (tested for every built-in), so this only switches the
+        implementation.
     """
 
     view_range: int = 2
@@ -109,8 +112,15 @@ class Engine:
         self._inner_seen = 0.0
         self.interior = np.zeros((self.H, self.W), dtype=bool)
         self.interior[1:-1, 1:-1] = True
-        self.comm.setup(self.H, self.W)
         B, A, H, W = self.B, self.A, self.H, self.W
+        # per-run seeds: they key the per-run path priorities of selectors with path_order
+        # "random" and the plugins' random streams (mazex.core.streams)
+        self.seeds = np.arange(B) if seeds is None else np.asarray(seeds, dtype=np.int64)
+        rounds = np.zeros(B, dtype=np.int32)
+        # what comm models and partitioners may see of the world, before their first call
+        self.world = World(truth=truth, seeds=self.seeds, rounds=rounds)
+        self.comm.world = self.partitioner.world = self.world
+        self.comm.setup(self.H, self.W)
         known = np.full((B, A, H, W), UNKNOWN, dtype=np.int8)
         known[:, :, ~self.interior] = WALL
         central = np.full((B, H, W), UNKNOWN, dtype=np.int8)
@@ -126,47 +136,41 @@ class Engine:
             region=region, owner=owner,
             steps_off=np.zeros((B, A, H, W), dtype=np.int32),
             moves=np.zeros((B, A), dtype=np.int64), comm_bits=np.zeros(B, dtype=np.int64),
-            rounds=np.zeros(B, dtype=np.int32), idle_rounds=np.zeros(B, dtype=np.int32),
+            rounds=rounds, idle_rounds=np.zeros(B, dtype=np.int32),
             active=np.ones(B, dtype=bool), completed=np.zeros(B, dtype=bool),
             step_seconds=np.zeros(B), total_seconds=np.zeros(B),
         )
         self._rows = np.arange(B)
-        # per-run seeds: they key the per-run path priorities of selectors with path_order "random"
-        self.seeds = np.arange(B) if seeds is None else np.asarray(seeds, dtype=np.int64)
+        self._repartitions = type(partitioner).repartition is not Partitioner.repartition
         self._ranks = None
         self.target = self.s.target = self._target_area()
         self.target_cells = self.target.reshape(B, -1).sum(axis=1)
-        spec = selector.fused_spec() if (options.fused and selector.mode == "goal") else None
+        # the plugins' kernel forms (mazex.kernels.protocol) put their rules inside the kernels
+        sform = selector.kernel_form() if options.fused else None
+        cform = comm.kernel_form() if options.fused else None
+        pform = partitioner.kernel_form() if options.fused else None
         self._fused = None
-        if spec is not None:
-            self._fused = GoalUpdate(spec["kind"], B, A, (H, W), spec.get("lambda", 0.0), self.R)
-            self._tie_ranks(spec["tie_order"])
+        if sform is not None and selector.mode == "goal":
+            self._fused = GoalUpdate(sform, B, A, (H, W), self.R)
+            self._tie_ranks(sform.tie_order())
         # region reassignment and the central known count in one launch
         self._reassign_k = Reassign(B, A, (H, W)) if options.fused else None
-        # the agent steps of a round in one launch: goal-mode selectors with the built-in broadcast
-        cspec = comm.fused_spec() if options.fused else None
+        # the agent steps of a round in one launch: goal-mode selectors, a comm model's form
         self._steps = None
-        if cspec is not None and selector.mode == "goal":
-            self._steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
-        # whole runs in one launch: a built-in selector, broadcast and voronoi or none
-        pspec = partitioner.fused_spec() if options.fused else None
+        if cform is not None:
+            self._steps = AgentSteps(cform, B, A, (H, W), self.R)
+        # whole runs in one launch: all three forms (goal mode: ended by the idle rule)
         self._loop = None
-        if spec is not None and cspec is not None and pspec is not None and selector.idle_round_limit is None:
-            self._loop = RunLoop(self._fused, self._steps, self._reassign_k, self._set_ranks_k,
-                                 self.round_cap)
-            self._loop_merge = bool(pspec["merge"])
-        # hedac's whole runs in one launch, likewise (its agent steps with the exchange inside)
-        self._hspec = None
-        if selector.mode == "move" and cspec is not None and pspec is not None and HedacLoop.fits((H, W)):
-            hspec = selector.fused_spec()
-            if hspec is not None and hspec.get("kind") == "hedac":
-                self._hspec = hspec
-                self._tie_ranks(hspec["tie_order"])
-                steps = AgentSteps(B, A, (H, W), self.R, cspec["range"], cspec["bits_per_pair"])
-                self._loop = HedacLoop(steps, self._reassign_k, self._set_ranks_k, self.round_cap,
-                                       alpha=hspec["alpha"], iterations=hspec["iterations"],
-                                       anti_collision=hspec["anti_collision"])
-                self._loop_merge = bool(pspec["merge"])
+        whole = sform is not None and cform is not None and pform is not None
+        if whole and selector.mode == "goal" and selector.idle_round_limit is None:
+            self._loop = WholeRun(sform, cform, pform, self._steps, self._reassign_k,
+                                  self._set_ranks_k, self.round_cap, goal=self._fused)
+        elif whole and selector.mode == "move" and WholeRun.fits(sform, (H, W)):
+            self._tie_ranks(sform.tie_order())
+            self._loop = WholeRun(sform, cform, pform, self._steps, self._reassign_k,
+                                  self._set_ranks_k, self.round_cap)
+        if selector.mode != "goal":
+            self._steps = None  # move-mode steps run only inside the whole-run kernel
 
     def _tie_ranks(self, tie_order: str) -> None:
         """Set up the fused kernels' tie ranks: CPython set order of the regions (``set``, kept
@@ -276,7 +280,8 @@ class Engine:
             else:
                 blocked = np.zeros((self.B, self.H, self.W), dtype=bool)
             ctx = MoveContext(agent=i, need=act.copy(), known=s.known[:, i], region=s.region[:, i],
-                              pos=s.pos, blocked=blocked, view_range=self.R, kernels=self.kernels)
+                              pos=s.pos, blocked=blocked, view_range=self.R, kernels=self.kernels,
+                              seeds=self.seeds, rounds=s.rounds.copy())
             nxt = np.asarray(self._call(self.selector.next_cells, ctx), dtype=np.int32)
             step = np.abs(nxt - here).sum(axis=1)
             bad = act & (step > 1)
@@ -321,31 +326,33 @@ class Engine:
         s = self.s
         t = time.perf_counter()
         moved = self._steps(s.known, s.central, s.truth, s.pos, s.goal, s.steps_off, s.moves,
-                            s.comm_bits, s.active, **self._move_rules())
+                            s.comm_bits, s.active, seeds=self.seeds, rounds=s.rounds,
+                            **self._move_rules())
         self._tick("agent steps", t)
         return moved
 
-    def run_fused(self) -> None:
-        """Every remaining round of every run in one kernel launch (:class:`RunLoop`); the run's
-        time is split over its rounds, all counted as agent-step time."""
+    def run_fused(self, start: bool = False) -> None:
+        """Every remaining round of every run in one kernel launch (:class:`WholeRun`), with
+        ``start`` from the initial state (:meth:`start` inside the launch); the run's time is
+        split over its rounds, all counted as agent-step time."""
         s = self.s
         t0 = time.perf_counter()
         act = s.active.copy()
         start_rounds = s.rounds.copy()  # 0: the loop starts right after start()
         rules = self._move_rules()
-        ranks = self._set_ranks() if self._fused_set_order else None
-        common = dict(merge=self._loop_merge, union=bool(self.selector.region_union),
-                      stop_when_idle=self.options.stop_when_idle, round_cap=self.round_cap)
-        if self._hspec is not None:
-            curve = self._loop(s, self.target, self.target_cells, ranks, limit=rules["limit"],
-                               reset_stuck=rules["reset_stuck"],
-                               idle_limit=self.selector.idle_round_limit, **common)
+        if start:
+            ranks = self._rank if self._fused_set_order else None  # the launch fills them
         else:
-            rules["prank"] = rules.pop("rank")
-            curve = self._loop(s, self.target, self.target_cells, ranks, **rules, **common,
-                               distinct=bool(self.selector.distinct_goals),
-                               always=bool(self.selector.reselect_every_round),
-                               keep_central=self.selector.keep_goal_map == "central")
+            ranks = self._set_ranks() if self._fused_set_order else None
+        curve = self._loop(s, self.target, self.target_cells, ranks, limit=rules["limit"],
+                           reset_stuck=rules["reset_stuck"], order=rules["order"],
+                           prank=rules["rank"], union=bool(self.selector.region_union),
+                           stop_when_idle=self.options.stop_when_idle, round_cap=self.round_cap,
+                           seeds=self.seeds, idle_limit=self.selector.idle_round_limit,
+                           distinct=bool(self.selector.distinct_goals),
+                           always=bool(self.selector.reselect_every_round),
+                           keep_central=self.selector.keep_goal_map == "central",
+                           start=start, start_reselect=self.options.start_reselect)
         self._rank_region = None  # the kernel kept the ranks; recompute if asked again
         elapsed = time.perf_counter() - t0
         if self.profile is not None:
@@ -416,7 +423,8 @@ class Engine:
                     self._set_ranks() if self._fused_set_order else None,
                     distinct=bool(self.selector.distinct_goals),
                     always=bool(self.selector.reselect_every_round or start_quirk),
-                    start_quirk=start_quirk, keep_central=self.selector.keep_goal_map == "central")
+                    start_quirk=start_quirk, keep_central=self.selector.keep_goal_map == "central",
+                    seeds=self.seeds, rounds=s.rounds)
         self._tick("selection", t)
 
     def _goal_update(self, active: np.ndarray, initial: bool = False) -> None:
@@ -470,8 +478,8 @@ class Engine:
     def _path_ranks(self) -> np.ndarray:
         """``(B, H, W)`` a fixed pseudo-random priority of each cell per run, from the run's seed:
         with ``path_order == "random"`` the trace-back steps to the nearer neighbour of lowest
-        priority. It stands in for the reference's A* (cu-mnm), whose ties fell in a fixed but
-        arbitrary per-process order (Python's string hashing)."""
+        priority. It stands in for an A* whose ties fall in a fixed but arbitrary per-process order
+        (the reference's, whose order came from Python's string hashing)."""
         if self._ranks is None:
             self._ranks = np.stack([
                 np.random.default_rng([int(seed), 0xA57A]).permutation(self.H * self.W)
@@ -512,7 +520,8 @@ class Engine:
             cand &= ~(taken[runs] & use[runs, None, None])
         ctx = GoalContext(agent=k, need=np.ones(n, dtype=bool), known=known, region=region,
                           pos=s.pos[runs], group=mult[runs], dist=dist, candidates=cand,
-                          view_range=self.R, kernels=self.kernels, runs=runs)
+                          view_range=self.R, kernels=self.kernels, runs=runs,
+                          seeds=self.seeds[runs], rounds=s.rounds[runs])
         goals = np.asarray(self._call(self.selector.select, ctx), dtype=np.int32)
         if goals.shape != (n, 2):
             raise PluginError(f"selector '{self.selector.name}' returned goals of shape {goals.shape}, "
@@ -528,6 +537,8 @@ class Engine:
         t = time.perf_counter()
         inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
         self._call(self.partitioner.merge, s.region, inr, act)
+        if self._repartitions:
+            self._call(self.partitioner.repartition, s.region, s.known, s.pos, act)
         counts = self._reassign(act)
         t = self._tick("regions", t)
         if self.selector.mode == "goal":
@@ -559,14 +570,14 @@ class Engine:
         :param on_round: optional ``f(engine)`` called after the start and after every round.
         """
         s = self.s
+        if self._loop is not None and on_step is None and on_round is None and s.active.any():
+            self.run_fused(start=True)  # the start too, inside the launch
+            return s
         t0 = time.perf_counter()
         self.start()
         s.total_seconds += (time.perf_counter() - t0) / self.B
         if on_round is not None:
             on_round(self)
-        if self._loop is not None and on_step is None and on_round is None and s.active.any():
-            self.run_fused()
-            return s
         while s.active.any():
             act = s.active.copy()
             n_act = act.sum()

@@ -1,50 +1,60 @@
-"""Compile every kernel once, so that later processes load them from Taichi's offline cache.
+"""Compile the built-in plugins' kernels once, so that later processes load them from Taichi's cache.
 
     python -m mazex.core.warm
 
-``make`` runs it after installing. The fused whole-run kernels take a few minutes to compile on a
-small machine, twice (for several threads and for one, side by side; ``MAZEX_ADVANCED_OPT=0``
-cuts that to under a minute for runs about 20% slower); every later process, each study worker
-included, loads them from the cache in a few seconds.
+``make`` runs it after installing. Each built-in selector's whole-run kernel (composed with
+``broadcast`` and ``voronoi``, and with ``none`` for ``nf`` and ``hedac``) takes a few tens of
+seconds to compile on a small machine; two processes share the work. They compile the
+one-thread variant, which single runs (``explore run``), the study's workers and the test suite
+use; a batch of several runs in a process with several Taichi threads compiles its own variant
+on first use (a note on stderr says so). ``MAZEX_ADVANCED_OPT=0`` compiles several times faster,
+for runs about 20% slower.
 """
 
-from __future__ import annotations
-
+import os
+import subprocess
 import sys
 import time
 
+SELECTORS = ("nf", "cu-mnm", "cu-jgr", "cu-bso", "cu-lvp", "hedac")
+#: (selector, partitioner) pairs beyond every selector with voronoi
+EXTRA = (("nf", "none"), ("hedac", "none"))
 
-def warm() -> float:
-    """Run a tiny batch of every built-in selector (both implementations of the model) and the
-    kernel benchmark's kernels; returns the seconds it took."""
+
+def warm(selectors=SELECTORS, bench: bool = True) -> float:
+    """Run a tiny run of each selector (its whole-run kernels, and the step-by-step path's small
+    kernels), and with ``bench`` the kernel benchmark's kernels; returns the seconds it took."""
     from mazex.core import ExperimentConfig, ModelOptions, run_batch
-    from mazex.kernels import bench
 
     t0 = time.perf_counter()
-    for selector in ("nf", "cu-mnm", "cu-jgr", "cu-bso", "cu-lvp", "hedac"):
+    pairs = [(s, "voronoi") for s in selectors] + [p for p in EXTRA if p[0] in selectors]
+    for selector, partitioner in pairs:
         for fused in (True, False):
-            run_batch(ExperimentConfig(selector=selector, agents=2, size=7, obstacle_prob=0.5,
-                                       options=ModelOptions(fused=fused)), [0])
-    bench.kernel_throughput(batches=(1,), repeats=1)
+            if partitioner != "voronoi" and not fused:
+                continue  # the step-by-step path's kernels are the same
+            run_batch(ExperimentConfig(selector=selector, partitioner=partitioner, agents=2, size=7,
+                                       obstacle_prob=0.5, options=ModelOptions(fused=fused)), [0])
+    if bench:
+        from mazex.kernels import bench as kernel_bench
+
+        kernel_bench.kernel_throughput(batches=(1,), repeats=1)
     return time.perf_counter() - t0
 
 
 def main() -> int:
-    """Warm this process's variant and, at the same time, the one-thread variant in a child (one
-    Taichi thread compiles the outer loops serially: the study's workers and ``MAZEX_THREADS=1``
-    runs); each compiles on one core."""
-    import os
-    import subprocess
-
+    """Compile half of the selectors here and half in a child process, at the same time (each
+    compile uses one core)."""
     print("compiling the kernels once (cached by Taichi for later processes) ...", file=sys.stderr)
     t0 = time.perf_counter()
-    child = None
-    if os.environ.get("MAZEX_THREADS") != "1":
-        child = subprocess.Popen([sys.executable, "-c", "from mazex.core.warm import warm; warm()"],
-                                 env={**os.environ, "MAZEX_THREADS": "1"})
-    warm()
-    if child is not None and child.wait() != 0:
-        print("error: compiling the one-thread kernels failed", file=sys.stderr)
+    half = len(SELECTORS) // 2
+    mine, theirs = SELECTORS[:half], SELECTORS[half:]
+    child = subprocess.Popen([sys.executable, "-c",
+                              f"from mazex.core.warm import warm; warm({theirs!r}, bench=False)"],
+                             env={**os.environ, "MAZEX_THREADS": "1"})
+    os.environ.setdefault("MAZEX_THREADS", "1")
+    warm(mine)
+    if child.wait() != 0:
+        print("error: compiling the kernels failed", file=sys.stderr)
         return 1
     print(f"kernels ready in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return 0

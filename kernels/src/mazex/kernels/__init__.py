@@ -8,7 +8,7 @@ kernel call (see :mod:`mazex.kernels.runtime`), never at import.
 from mazex.kernels.runtime import ensure_init, is_initialised, sync
 from mazex.kernels.ops import (
     bfs,
-    broadcast_exchange,
+    exchange_maps,
     group_merge,
     heat_field,
     plan,
@@ -21,7 +21,7 @@ from mazex.kernels.ops import (
 
 __all__ = [
     "bfs",
-    "broadcast_exchange",
+    "exchange_maps",
     "group_merge",
     "plan",
     "region_merge",

@@ -40,7 +40,7 @@ def kernel_throughput(batches=(1, 16, 256, 4096), size: int = 31, iterations: in
 
     :param batches: batch sizes to time.
     :param size: grid side (31 for the paper's 30x30 mazes).
-    :param iterations: Jacobi sweeps of the heat field (HEDAC's 100).
+    :param iterations: Jacobi sweeps of the heat field (100 by default in SPEC section 5).
     :param repeats: timed repeats per point (the median is reported).
     :param reference_limit: the numpy reference is timed on at most as many grids as fit in about
         this many seconds (it is per-grid Python), then scaled to grids per second.

@@ -1,6 +1,6 @@
-"""hedac's heat field at a few cells, computed only where those cells' values can come from.
+"""The heat-equation potential field at a few cells, computed only where those cells' values can come from.
 
-The hedac selector (SPEC section 5) solves ``T`` Jacobi sweeps of the heat field from ``u = 0``
+The heat-equation selector of SPEC section 5 solves ``T`` Jacobi sweeps of the field from ``u = 0``
 (:func:`mazex.kernels.heat_field`) and then reads ``u_T`` at no more than the four neighbours of
 the agent's cell. :func:`heat_at` returns exactly those values, bit for bit, and skips only work
 whose result is known exactly beforehand. With ``open(x)`` for ``masked(x) <= 0``, distances as
@@ -22,7 +22,7 @@ path lengths through open cells and ``u_t`` the field after sweep ``t``:
   neighbours differ by at most one in ``dsrc``. So with ``k`` the least ``dsrc`` of a cell the
   previous sweep changed, a cell with ``dsrc < k - 1`` keeps its value, and a sweep that changes
   nothing repeats forever (in float64 the field reaches its fixed point after some 20 to 70
-  sweeps, hedac's default is 100).
+  sweeps; SPEC section 5's default is 100).
 
 The list is kept sorted by ``dsrc``; sweep ``t`` updates its window ``k - 1 <= dsrc <= t - 1``
 and the sweeps stop at the first that changes nothing; the targets then take one more update. A
@@ -34,11 +34,11 @@ closed or unlisted neighbour, read from a slot that always holds +0.0), plus the
 divided by ``(open neighbour count + alpha)``, in float64 without fast math.
 
 One kernel launch does it all, per run: the masked map (the known map with anti-revisit and
-out-of-region cells as walls, padded with a ring of walls), hedac's source strength ``S`` (the
+out-of-region cells as walls, padded with a ring of walls), the source strength ``S`` (the
 masked map's known cells), whether an unknown cell is reachable from the agent's cell (which
-decides hedac's fallback), the cone, the list, the sweeps and the targets' values.
+decides the selector's fallback), the cone, the list, the sweeps and the targets' values.
 
-hedac's whole-run kernel (:class:`mazex.kernels.fused.HedacLoop`) asks the same function only which
+The selector's whole-run kernel form (in its plugin package) asks the same function only which
 neighbour holds the largest value (``decide``, see :func:`heat_funcs`): it stops as soon as a
 bound on the remaining change of the values settles that, after about 20 sweeps instead of about
 57, and falls back on the exact values where it cannot. ``tests/test_fused.py`` checks that whole
@@ -85,7 +85,7 @@ def heat_funcs(cap_g: int, cap_s: int):
     reachable); it returns 1 when an unknown cell is reachable, else 0. Its scratch: the grid
     entries ``mb .. mb + (H + 2) * (W + 2)`` and the slots ``sb .. sb + H * W + n_targets``.
 
-    With ``decide`` (a compile-time flag) it answers only hedac's question, which target (on the
+    With ``decide`` (a compile-time flag) it answers only the selector's question, which target (on the
     grid) holds the largest value, the first of equal ones: ``vals`` then holds 1 there and 0
     elsewhere. It stops sweeping as soon as the answer is certain. The Jacobi update is a
     contraction: with ``rho = 4 / (4 + alpha)`` and ``d_t`` the largest change of sweep ``t``,
@@ -413,6 +413,26 @@ def heat_funcs(cap_g: int, cap_s: int):
     return heat_one, tree
 
 
+#: a whole-run kernel holds each run's heat scratch in a part of this many grid entries: grids up
+#: to (H + 2) * (W + 2) + 1 <= HEAT_SLOT cells (about 179 x 179)
+HEAT_SLOT = 1 << 15
+_POOLS: dict = {}
+
+
+def heat_pool(n_parts: int):
+    """Heat scratch of ``n_parts`` parts of :data:`HEAT_SLOT` entries for kernels that work on
+    several grids at once, built once per part count: ``(heat_one, busy)``, ``busy`` an int32
+    field with one flag per part (``acquire_part``/``release_part`` in the kernel, or one part
+    per launch when it runs serially). Launches that share the pool must not overlap."""
+    got = _POOLS.get(n_parts)
+    if got is None:
+        ti = ensure_init()
+        heat_one, _ = heat_funcs(n_parts * HEAT_SLOT, n_parts * HEAT_SLOT)
+        busy = ti.field(ti.i32, shape=n_parts)
+        got = _POOLS[n_parts] = (heat_one, busy)
+    return got
+
+
 def _build(n_grid: int, n_slot: int):
     """The kernel launcher, with scratch fields for at least ``n_grid`` grid entries and
     ``n_slot`` slots (callers hold ``_LOCK``)."""
@@ -474,16 +494,16 @@ def _i8(a) -> np.ndarray:
 
 
 def heat_at(known, blocked, region, here, targets, alpha: float, iterations: int, active=None):
-    """hedac's heat field at a few cells per grid, bit-identical to the full field.
+    """The heat field at a few cells per grid, bit-identical to the full field.
 
     The masked map is ``known`` with the ``blocked`` cells and the cells outside ``region`` as
     walls; the source strength ``S`` is its number of known cells (``masked >= 0``). Where an
     unknown cell of the masked map is reachable from ``here`` through open cells (``reach``), the
     values are those of ``heat_field(masked, S, alpha, iterations)`` at ``targets``, bit for bit
-    (see the module doc); elsewhere they are 0, as hedac leaves them.
+    (see the module doc); elsewhere they are 0, as the selector leaves them.
 
     :param known: ``(N, H, W)`` known maps (-1 unknown, 0 free, 1 wall, 2 agent).
-    :param blocked: ``(N, H, W)`` bool, cells turned into walls (hedac's anti-revisit cells).
+    :param blocked: ``(N, H, W)`` bool, cells turned into walls (the anti-revisit cells).
     :param region: ``(N, H, W)`` bool, the agent's region (cells outside it are walls).
     :param here: ``(N, 2)`` the agent's cell, the start of the reachability test.
     :param targets: ``(N, K, 2)`` cells to evaluate; a cell outside the grid (a row below 0, say)

@@ -357,7 +357,7 @@ def _build():
             if v == -1:
                 known[ka + i] = known[kb + i]
 
-    # Cell bitsets (broadcast_k, region_merge_k): u64 words, bit j of word k of an agent's set
+    # Cell bitsets (exchange_k, region_merge_k): u64 words, bit j of word k of an agent's set
     # standing for cell 64 k + j of its map; ``nw`` = ceil(H W / 64) words per agent.
     u64 = ti.types.ndarray(dtype=ti.u64, ndim=1)
     AU64 = (np.dtype(np.uint64), 1)
@@ -385,8 +385,8 @@ def _build():
         return x
 
     @ti.kernel
-    def broadcast_k(known: i8, pos: i32, active: i8, rng: ti.i32, pairs: i32, n_agents: ti.i32,
-                    h: ti.i32, w: ti.i32, bits: u64, n_flat: ti.i32):
+    def exchange_k(known: i8, pos: i32, active: i8, inr: i8, pairs: i32, n_agents: ti.i32,
+                   h: ti.i32, w: ti.i32, bits: u64, n_flat: ti.i32):
         # Exactly the reference's pair loop, with every map's unknown cells mirrored in a bitset
         # (``nw`` words per agent, kept equal to the map at every step): the cells a pair (a, b)
         # copies are the words ``unk_a & ~unk_b`` (a does not know, b does), so a pair costs nw
@@ -431,7 +431,7 @@ def _build():
                         if a != b:
                             br = pos[pb + 2 * b]
                             bc = pos[pb + 2 * b + 1]
-                            if ti.abs(ar - br) + ti.abs(ac - bc) <= rng:
+                            if inr[(n * n_agents + a) * n_agents + b] != 0:
                                 kb = nb + b * hw
                                 u_b = ub + b * nw
                                 for k in range(nw):
@@ -676,7 +676,7 @@ def _build():
         trace_sums=_Launcher(trace_sums_k, (A32, A32, A32, A64, A32, A32, int, int, int)),
         trace_path=_Launcher(trace_path_k, (A32, A32, A8, A32, A32, int, int)),
         heat=_Launcher(heat_k, (A8, AF, float, int, A8, AF, AF, int, int, A32, A32)),
-        broadcast=_Launcher(broadcast_k, (A8, A32, A8, int, A32, int, int, int, AU64, int)),
+        exchange=_Launcher(exchange_k, (A8, A32, A8, A8, A32, int, int, int, AU64, int)),
         region_merge=_Launcher(region_merge_k, (A8, A8, A8, int, int, AU64, int, A32)),
         unex=_Launcher(unex_k, (A8, int, A32, int, int)),
         sense=_Launcher(sense_k, (A8, A8, A32, int, int, A8, int, int, int)),
@@ -691,7 +691,7 @@ def _c(a, dtype):
     return np.ascontiguousarray(a, dtype=dtype)
 
 
-#: Trace-back orders: the SPEC's (down, up, right, left) and the reference nearest-frontier's
+#: Trace-back orders: the SPEC's (down, up, right, left) and the reference's Dijkstra planner's
 #: Dijkstra parent rule, which amounts to the smallest (row, col) predecessor (up, left, right, down).
 TRACE_ORDERS = {
     "durl": ((1, 0), (-1, 0), (0, 1), (0, -1)),
@@ -786,14 +786,14 @@ def trace_path(dist: np.ndarray, targets: np.ndarray, order="durl"):
 
 
 def heat_field(masked: np.ndarray, source: np.ndarray, alpha: float, iterations: int, active=None):
-    """HEDAC heat field by Jacobi sweeps from ``u = 0`` (SPEC section 5, hedac).
+    """The heat-equation potential field by Jacobi sweeps from ``u = 0`` (SPEC section 5).
 
     ``u'(c) = (sum of u(l) over in-bounds 4-neighbours l with masked(l) <= 0, plus s(c)) /
     (that neighbour count + alpha)`` with ``s(c) = source`` where ``masked(c) == -1``, else 0.
 
     :param masked: ``(N, H, W)`` masked known map (-1 unknown, 0 free, 1 wall, 2 agent).
     :param source: ``(N,)`` the source strength ``S`` per grid.
-    :param alpha: the damping constant (HEDAC's ``alpha``).
+    :param alpha: the damping constant ``alpha``.
     :param iterations: number of Jacobi sweeps.
     :param active: optional ``(N,)`` mask; inactive grids are returned as zeros.
     :returns: ``(N, H, W)`` float64 field.
@@ -812,16 +812,17 @@ def heat_field(masked: np.ndarray, source: np.ndarray, alpha: float, iterations:
     return u.reshape(n, h, w)
 
 
-def broadcast_exchange(known: np.ndarray, pos: np.ndarray, comm_range: int, active=None) -> np.ndarray:
-    """The broadcast exchange of SPEC section 4.5, in place on ``known``.
+def exchange_maps(known: np.ndarray, pos: np.ndarray, in_range: np.ndarray, active=None) -> np.ndarray:
+    """The map exchange of SPEC section 4.5 among the pairs ``in_range`` marks, in place on
+    ``known`` (a comm model decides who is in range; this is how knowledge then flows).
 
     Every agent forgets old agent marks (2 -> 0) and marks its own cell 2; then for every ordered
-    pair ``(a, b)``, ``a != b`` (outer loop over ``a``) within Manhattan distance ``comm_range``,
-    ``a`` copies ``b``'s values into its unknown cells and marks both cells 2.
+    pair ``(a, b)``, ``a != b`` (outer loop over ``a``) with ``in_range[n, a, b]``, ``a`` copies
+    ``b``'s values into its unknown cells and marks both cells 2.
 
     :param known: ``(N, A, H, W)`` int8 known maps, modified in place.
     :param pos: ``(N, A, 2)`` agent cells.
-    :param comm_range: the broadcast range ``B``.
+    :param in_range: ``(N, A, A)`` bool, which ordered pairs exchange.
     :param active: optional ``(N,)`` mask of grids to process.
     :returns: ``(N,)`` int32 number of ordered pairs that exchanged.
     """
@@ -836,8 +837,8 @@ def broadcast_exchange(known: np.ndarray, pos: np.ndarray, comm_range: int, acti
         flat = known.reshape(-1)
         n_flat = flat.size // 64 + 2  # words of a flat bitset, the spare word included
         bits = _flat_bits((flat == -1, flat == 2), n_flat, n * a * ((h * w + 63) // 64))
-        k["broadcast"](flat, _c(pos, np.int32).reshape(n * a * 2), act.reshape(n), int(comm_range),
-                       pairs, a, h, w, bits, n_flat)
+        k["exchange"](flat, _c(pos, np.int32).reshape(n * a * 2), act.reshape(n),
+                      _c(in_range, np.int8).reshape(n * a * a), pairs, a, h, w, bits, n_flat)
     return pairs
 
 

@@ -91,7 +91,7 @@ def heat_field_ref(masked, source, alpha, iterations, active=None):
     return out
 
 
-def broadcast_ref(known, pos, comm_range, active=None):
+def exchange_ref(known, pos, in_range, active=None):
     n, a_count = known.shape[:2]
     pairs = np.zeros(n, dtype=np.int32)
     for i in range(n):
@@ -105,7 +105,7 @@ def broadcast_ref(known, pos, comm_range, active=None):
             for b in range(a_count):
                 if a == b:
                     continue
-                if abs(int(pos[i, a, 0]) - int(pos[i, b, 0])) + abs(int(pos[i, a, 1]) - int(pos[i, b, 1])) <= comm_range:
+                if in_range[i, a, b]:
                     unknown = k[a] == -1
                     k[a][unknown] = k[b][unknown]
                     k[a, pos[i, a, 0], pos[i, a, 1]] = 2

@@ -59,8 +59,30 @@ def ensure_init(threads: int | None = None):
                 if threads is not None:
                     kwargs["cpu_max_num_threads"] = threads
                 ti.init(**kwargs)
+                if os.environ.get("MAZEX_TAICHI_FULL_ERRORS", "0") == "0":
+                    _short_source_positions()
             _state.update(ti=ti, pid=os.getpid(), threads=threads)
     return _state["ti"]
+
+
+def _short_source_positions() -> None:
+    """Make Taichi's per-node source positions cheap.
+
+    While it traces a kernel (on every first launch in a process, even when the compiled kernel
+    then comes from its offline cache) Taichi formats, for each of some 25,000 AST nodes of a
+    whole-run kernel, an error-message text that re-wraps the node's source lines with
+    ``textwrap``: about half of the Python time of a first launch. This keeps the file, the line
+    and the source line of each node (what an error message needs to point at the code) and
+    drops the wrapped caret lines under it. The compiled code, and so the cache key, do not
+    change. ``MAZEX_TAICHI_FULL_ERRORS=1`` keeps Taichi's own texts."""
+    from taichi.lang.ast import ast_transformer_utils as utils
+
+    def source_position(self, node):
+        line = node.lineno + self.lineno_offset
+        src = self.src[node.lineno - 1] if 0 < node.lineno <= len(self.src) else ""
+        return f'File "{self.file}", line {line}, in {self.func.func.__name__}:\n{src}\n'
+
+    utils.ASTTransformerContext.get_pos_info = source_position
 
 
 def configured_threads() -> int | None:

@@ -3,7 +3,8 @@
 import numpy as np
 
 from mazex.core import CommModel, Param, hookimpl
-from mazex.kernels import broadcast_exchange
+from mazex.kernels import exchange_maps
+from mazex.kernels.protocol import form_if_unchanged
 
 
 class Broadcast(CommModel):
@@ -19,18 +20,18 @@ class Broadcast(CommModel):
         self.range = self.params["range"] or max(rows, cols) // 4
         self.bits_per_pair = 2 * rows * cols
 
-    def fused_spec(self):
-        # only while exchange and in_range are these (a subclass may change the model)
-        if type(self).exchange is not Broadcast.exchange or type(self).in_range is not Broadcast.in_range:
-            return None
-        return {"range": self.range, "bits_per_pair": self.bits_per_pair}
+    def kernel_form(self):
+        # range and cost as Taichi functions for the whole-run kernel (kernel.py)
+        from mazex.plugins.broadcast.kernel import BroadcastKernel
+
+        return form_if_unchanged(self, Broadcast, ("exchange", "in_range"), BroadcastKernel)
 
     def in_range(self, pos: np.ndarray) -> np.ndarray:
         d = np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1)
         return d <= self.range
 
     def exchange(self, known: np.ndarray, pos: np.ndarray, active: np.ndarray) -> np.ndarray:
-        pairs = broadcast_exchange(known, pos, self.range, active)
+        pairs = exchange_maps(known, pos, self.in_range(pos), active)
         return pairs.astype(np.int64) * self.bits_per_pair
 
 

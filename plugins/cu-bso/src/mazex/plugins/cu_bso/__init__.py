@@ -7,7 +7,8 @@ agent gives the whole matrix); ``P[i][j]`` counts the other group agents strictl
 import numpy as np
 
 from mazex.core import WALL, GoalSelector, hookimpl
-from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, first_by_order, with_fallback
+from mazex.kernels.protocol import form_if_unchanged
+from mazex.core.api import TIE_ORDER_PARAM, first_by_order, with_fallback
 
 _INF = np.iinfo(np.int32).max
 
@@ -18,8 +19,11 @@ class CuBso(GoalSelector):
     reselect_every_round = True
     params_spec = (TIE_ORDER_PARAM,)
 
-    def fused_spec(self):
-        return fused_if_unchanged(self, CuBso, "cu-bso")
+    def kernel_form(self):
+        # the same rule as select, as a Taichi function for the whole-run kernel (kernel.py)
+        from mazex.plugins.cu_bso.kernel import CuBsoKernel
+
+        return form_if_unchanged(self, CuBso, ("select",), CuBsoKernel)
 
     def select(self, ctx):
         b, a = ctx.group.shape

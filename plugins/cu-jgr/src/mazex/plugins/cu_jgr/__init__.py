@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, best_by_order, with_fallback
+from mazex.kernels.protocol import form_if_unchanged
+from mazex.core.api import TIE_ORDER_PARAM, best_by_order, with_fallback
 
 
 class CuJgr(GoalSelector):
@@ -19,8 +20,11 @@ class CuJgr(GoalSelector):
         TIE_ORDER_PARAM,
     )
 
-    def fused_spec(self):
-        return fused_if_unchanged(self, CuJgr, "cu-jgr", **{"lambda": self.params["lambda"]})
+    def kernel_form(self):
+        # the same rule as select, as a Taichi function for the whole-run kernel (kernel.py)
+        from mazex.plugins.cu_jgr.kernel import CuJgrKernel
+
+        return form_if_unchanged(self, CuJgr, ("select",), CuJgrKernel)
 
     def select(self, ctx):
         lam = self.params["lambda"]

@@ -10,8 +10,8 @@ the tied candidates. Ties by ``tie_order``.
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
+from mazex.kernels.protocol import form_if_unchanged
 from mazex.core.api import (
-    fused_if_unchanged,
     TIE_ORDER_PARAM,
     best_by_order,
     manhattan_sum,
@@ -41,8 +41,11 @@ class CuLvp(GoalSelector):
         super().__init__(**params)
         self.distinct_goals = self.params["distinct_goals"]
 
-    def fused_spec(self):
-        return fused_if_unchanged(self, CuLvp, "cu-lvp", **{"lambda": self.params["lambda"]})
+    def kernel_form(self):
+        # the same rule as select, as a Taichi function for the whole-run kernel (kernel.py)
+        from mazex.plugins.cu_lvp.kernel import CuLvpKernel
+
+        return form_if_unchanged(self, CuLvp, ("select",), CuLvpKernel)
 
     def select(self, ctx):
         near = nearest_candidates(ctx)

@@ -17,7 +17,8 @@ fixed order (Python's per-process string hashing), not down/up/right/left: ``pat
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, best_by_order, manhattan_sum, nearest_candidates, with_fallback
+from mazex.kernels.protocol import form_if_unchanged
+from mazex.core.api import TIE_ORDER_PARAM, best_by_order, manhattan_sum, nearest_candidates, with_fallback
 
 
 class CuMnm(GoalSelector):
@@ -38,8 +39,11 @@ class CuMnm(GoalSelector):
         self.keep_goal_map = self.params["keep_goal"]
         self.path_order = self.params["path_order"]
 
-    def fused_spec(self):
-        return fused_if_unchanged(self, CuMnm, "cu-mnm")
+    def kernel_form(self):
+        # the same rule as select, as a Taichi function for the whole-run kernel (kernel.py)
+        from mazex.plugins.cu_mnm.kernel import CuMnmKernel
+
+        return form_if_unchanged(self, CuMnm, ("select",), CuMnmKernel)
 
     def select(self, ctx):
         near = nearest_candidates(ctx)

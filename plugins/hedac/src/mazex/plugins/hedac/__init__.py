@@ -15,11 +15,11 @@ Only ``u`` at the movable neighbours decides, so the field is evaluated there on
 of the full field (:func:`mazex.kernels.heat_field`) bit for bit, computed over the cells and
 sweeps they depend on.
 
-With the built-in broadcast model and the voronoi or ``none`` partitioner the engine runs this
-step inside one whole-run kernel instead (:class:`mazex.kernels.fused.HedacLoop`, from
-:meth:`Hedac.fused_spec`), with identical results (``tests/test_fused.py``); this module's numpy
-code is the reference it is checked against, and runs with ``--no-fused``, with hooks, with other
-plugins, or for a subclass that changes the step.
+With comm models and partitioners that have kernel forms the engine runs this step inside one
+whole-run kernel instead (:mod:`mazex.plugins.hedac.kernel`, from :meth:`Hedac.kernel_form`),
+with identical results (``tests/test_fused.py``); this module's numpy code is the reference it is
+checked against, and runs with ``--no-fused``, with hooks, with plugins without kernel forms, or
+for a subclass that changes the step.
 """
 
 import time
@@ -29,6 +29,7 @@ import numpy as np
 from mazex.core import AGENT, UNKNOWN, WALL, GoalSelector, Param, hookimpl
 from mazex.core.api import TIE_ORDER_PARAM, first_by_order
 from mazex.kernels.heat_cone import heat_at
+from mazex.kernels.protocol import form_if_unchanged
 
 _NEIGH = np.array(((1, 0), (-1, 0), (0, 1), (0, -1)), dtype=np.int32)
 _BIG = np.iinfo(np.int32).max
@@ -53,14 +54,12 @@ class Hedac(GoalSelector):
         super().__init__(**params)
         self._goal = None  # (B, A, 2) fallback goals, -1 for none
 
-    def fused_spec(self):
-        # hedac inside the fused whole-run kernel (mazex.kernels.fused.HedacLoop), only while its
-        # step is this one (a subclass may change it)
-        if type(self).next_cells is not Hedac.next_cells or type(self)._fallback is not Hedac._fallback:
-            return None
-        return {"kind": "hedac", "tie_order": self.params["tie_order"], "alpha": self.params["alpha"],
-                "iterations": self.params["iterations"],
-                "anti_collision": self.params["anti_collision"]}
+    def kernel_form(self):
+        # the same step as next_cells (and _fallback), as Taichi functions for the whole-run
+        # kernel (kernel.py)
+        from mazex.plugins.hedac.kernel import HedacKernel
+
+        return form_if_unchanged(self, Hedac, ("next_cells", "_fallback"), HedacKernel)
 
     def next_cells(self, ctx):
         b, h, w = ctx.known.shape

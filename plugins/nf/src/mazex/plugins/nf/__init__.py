@@ -11,7 +11,8 @@ which the reference stored as ``list(set(...))`` (``tie_order="set"``). Both are
 import numpy as np
 
 from mazex.core import GoalSelector, Param, hookimpl
-from mazex.core.api import fused_if_unchanged, TIE_ORDER_PARAM, first_by_order, nearest_candidates, with_fallback
+from mazex.kernels.protocol import form_if_unchanged
+from mazex.core.api import TIE_ORDER_PARAM, first_by_order, nearest_candidates, with_fallback
 
 PATH_ORDERS = ("ulrd", "durl")
 
@@ -30,8 +31,11 @@ class NearestFrontier(GoalSelector):
         super().__init__(**params)
         self.path_order = self.params["path_order"]
 
-    def fused_spec(self):
-        return fused_if_unchanged(self, NearestFrontier, "nf")
+    def kernel_form(self):
+        # the same rule as select, as a Taichi function for the whole-run kernel (kernel.py)
+        from mazex.plugins.nf.kernel import NearestFrontierKernel
+
+        return form_if_unchanged(self, NearestFrontier, ("select",), NearestFrontierKernel)
 
     def select(self, ctx) -> np.ndarray:
         near = nearest_candidates(ctx)

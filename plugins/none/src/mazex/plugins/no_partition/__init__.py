@@ -3,16 +3,18 @@
 import numpy as np
 
 from mazex.core import Partitioner, hookimpl
+from mazex.kernels.protocol import form_if_unchanged
 
 
 class NoPartition(Partitioner):
     name = "none"
     summary = "no partition: every agent's region is the whole grid"
 
-    def fused_spec(self):
-        if type(self).merge is not NoPartition.merge:
-            return None
-        return {"merge": False}
+    def kernel_form(self):
+        # no merge: the whole-run kernel needs nothing of it (kernel.py)
+        from mazex.plugins.no_partition.kernel import NoPartitionKernel
+
+        return form_if_unchanged(self, NoPartition, ("merge",), NoPartitionKernel)
 
     def initial(self, interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
         return np.zeros((starts.shape[0],) + interior.shape, dtype=np.int16)

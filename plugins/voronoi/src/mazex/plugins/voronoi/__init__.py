@@ -4,16 +4,18 @@ import numpy as np
 
 from mazex.core import Partitioner, hookimpl
 from mazex.core.regions import merge_groups, voronoi_owner
+from mazex.kernels.protocol import form_if_unchanged
 
 
 class Voronoi(Partitioner):
     name = "voronoi"
     summary = "Manhattan Voronoi regions around the starts (lowest index on ties); merged when agents meet"
 
-    def fused_spec(self):
-        if type(self).merge is not Voronoi.merge:
-            return None
-        return {"merge": True}
+    def kernel_form(self):
+        # the merge as a Taichi function for the whole-run kernel (kernel.py)
+        from mazex.plugins.voronoi.kernel import VoronoiKernel
+
+        return form_if_unchanged(self, Voronoi, ("merge",), VoronoiKernel)
 
     def initial(self, interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
         return voronoi_owner(interior, starts)

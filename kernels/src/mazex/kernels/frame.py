@@ -1,0 +1,1287 @@
+"""The whole-run frame: kernels composed from the chosen plugins' kernel forms.
+
+The engine's step-by-step path (:mod:`mazex.core.engine` with ``ModelOptions(fused=False)``) is
+the reference: numpy operations and small kernels per agent and per selector call. This module
+does the same work inside Taichi, runs in parallel and each run's agents in order. What is
+method-agnostic is here (agent steps, the exchange's knowledge flow, sensing, pushes, region
+reassignment, tie ranks, goal passes, the end of a round); each rule that belongs to a method
+comes from its plugin's kernel form (:mod:`mazex.kernels.protocol`): a selector's choice of goal
+(or of next cell), a comm model's range and cost, a partitioner's merge.
+
+- :class:`GoalUpdate`: the goal update of a round (SPEC 5), one launch: per agent ``i`` a *pass*
+  merges the maps of ``i``'s group and lets every member that needs a goal choose one
+  (the selector form's ``choose``).
+- :class:`AgentSteps`: the ``A`` agent steps of a round (SPEC 4: plan, move, sense, exchange,
+  push), one launch. Every map's unknown cells and agent marks, and the central map's unknown
+  cells, are mirrored in bitsets (64 cells a word, kept equal to the maps at every write), so an
+  exchanging pair or a push costs a few word operations plus the cells it really copies.
+- :class:`Reassign`: region reassignment (SPEC 6) and the central known count, one launch.
+- :class:`WholeRun`: every round of every run to its end in one launch: the agent steps, the
+  partitioner's merge, reassignment, the tie ranks of changed regions and the goal update (goal
+  mode), or the selector form's next cell per agent step (move mode).
+
+Each combination of forms (their :meth:`~mazex.kernels.protocol.KernelForm.cache_key`) and
+thread mode is one compiled kernel (:func:`compose`), which Taichi's offline cache keeps on disk.
+The tie order ``set`` is CPython's iteration order of ``set(row-major list of (row, col)
+tuples)`` (:func:`mazex.kernels.primitives` ``ranks_run``). All floating-point work is float64 in
+the numpy path's order of operations (no fast math).
+"""
+
+
+import os
+import sys
+import threading
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+
+from mazex.kernels import primitives
+from mazex.kernels.protocol import KernelForm, pack_scalars
+from mazex.kernels.runtime import configured_threads, ensure_init
+
+# the context is a plain Python object made while Taichi traces a kernel
+warnings.filterwarnings("ignore", message='.*Calling non-taichi function "(Context|context)"')
+
+_COMPOSED: dict = {}
+_BASE: dict = {}
+_COMPOSE_LOCK = threading.Lock()
+_EXCLUSIVE_LOCK = threading.Lock()
+
+#: the frame's scalars (named; read once per launch)
+FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "keep_central",
+              "limit", "reset_stuck", "use_prank", "union", "stop_when_idle", "round_cap",
+              "curve_cap", "set_table", "idle_limit", "do_start", "start_reselect", "n_agents",
+              "h", "w")
+
+_POOLS = (("int8", np.int8), ("int32", np.int32), ("int64", np.int64), ("uint64", np.uint64),
+          ("float64", np.float64))
+
+
+class Context:
+    """What every piece of a kernel sees: the launch's arrays by name, the grid and agent
+    counts (``h``, ``w``, ``hw``, ``n_agents``), the frame's scalars as attributes, the named
+    scalars (``int_at``/``float_at`` into ``ints``/``floats``) and scratch segments (``seg_at``
+    into ``seg_layout``; the pools are ``p8``, ``p32``, ``p64``, ``pu64`` and ``pf64``: int8,
+    int32, int64, uint64 and float64)."""
+
+    def __init__(self, **values):
+        self.__dict__.update(values)
+
+
+def serial_mode() -> bool:
+    """Whether kernels run their outer loop serially (one Taichi thread)."""
+    return (configured_threads() or os.cpu_count() or 1) == 1
+
+
+def n_threads() -> int:
+    return 1 if serial_mode() else (configured_threads() or os.cpu_count() or 1)
+
+
+# ---------------------------------------------------------------------------- layouts
+class Layout:
+    """The named scalars and scratch segments of one composition (fixed at compile time)."""
+
+    def __init__(self, forms: dict[str, KernelForm], agents_h_w=(1, 1, 1)):
+        self.forms = forms
+        frame = {name: 0 for name in FRAME_INTS}
+        self.int_at, self.float_at = pack_scalars(forms, frame)
+        self.seg_names: list[str] = []
+        for role, form in forms.items():
+            for name in form.scratch(*agents_h_w):
+                self.seg_names.append(f"{role}.{name}")
+        self.seg_at = {name: i for i, name in enumerate(self.seg_names)}
+
+    def scalars(self, frame: dict, forms: dict[str, KernelForm]) -> tuple[np.ndarray, np.ndarray]:
+        """The ``ints`` and ``floats`` arrays of a launch: the frame's values (0 for those not
+        given) and those of the launch's ``forms`` (of the same classes as the layout's)."""
+        ints = np.zeros(max(len(self.int_at), 1), dtype=np.int32)
+        floats = np.zeros(max(len(self.float_at), 1), dtype=np.float64)
+        values = {f"frame.{k}": frame.get(k, 0) for k in FRAME_INTS}
+        for role, form in forms.items():
+            values.update({f"{role}.{k}": v for k, v in form.scalars().items()})
+        for key, i in self.int_at.items():
+            ints[i] = int(values[key])
+        for key, i in self.float_at.items():
+            floats[i] = float(values[key])
+        return ints, floats
+
+
+class Scratch:
+    """The scratch pools of a composition for a batch: per segment ``B`` parts of its per-run
+    length, one pool per dtype; ``layout`` holds (start, per-run length) per segment."""
+
+    def __init__(self, forms: dict[str, KernelForm], batch: int, agents: int, h: int, w: int):
+        sizes = {name: 0 for name, _ in _POOLS}
+        parts: list[tuple[str, int, int, object]] = []
+        for role, form in forms.items():
+            for name, (dtype, per_run, fill) in form.scratch(agents, h, w).items():
+                dname = np.dtype(dtype).name
+                if dname not in sizes:
+                    raise TypeError(f"{role} scratch '{name}': dtype {dname} is not one of "
+                                    f"{', '.join(sizes)}")
+                parts.append((dname, sizes[dname], int(per_run), fill))
+                sizes[dname] += batch * int(per_run)
+        self.pools = {name: np.zeros(max(sizes[name], 1), dtype=dt) for name, dt in _POOLS}
+        self.layout = np.zeros(max(2 * len(parts), 2), dtype=np.int64)
+        for i, (dname, start, per_run, fill) in enumerate(parts):
+            self.layout[2 * i] = start
+            self.layout[2 * i + 1] = per_run
+            if fill is not None:
+                self.pools[dname][start:start + batch * per_run] = fill
+
+    def args(self) -> tuple:
+        return (self.layout,) + tuple(self.pools[name] for name, _ in _POOLS)
+
+
+# ---------------------------------------------------------------------------- composition
+def compose(selector: KernelForm | None = None, comm: KernelForm | None = None,
+            partitioner: KernelForm | None = None, serial: bool | None = None) -> SimpleNamespace:
+    """The kernels of a combination of forms (built and cached once per process and thread
+    mode; Taichi caches their compiled code on disk): ``goal_update``, ``steps``, ``run`` (what the
+    forms allow), with their :class:`Layout`. ``serial``: the outer loop over runs on one thread
+    (default: when Taichi has one)."""
+    forms = {role: f for role, f in (("selector", selector), ("comm", comm),
+                                      ("partitioner", partitioner)) if f is not None}
+    serial = serial_mode() if serial is None else bool(serial)
+    key = (tuple((role, f.cache_key()) for role, f in forms.items()), serial)
+    with _COMPOSE_LOCK:
+        got = _COMPOSED.get(key)
+        if got is None:
+            for role, f in forms.items():
+                f.role = role
+            got = _COMPOSED[key] = _build(forms, serial)
+    return got
+
+
+def _core() -> SimpleNamespace:
+    """The frame's ``ti.func`` pieces that no plugin shapes (built once)."""
+    if "core" in _BASE:
+        return _BASE["core"]
+    ti = ensure_init()
+    k = primitives.get()
+    bit, low_bit = k.bit, k.low_bit
+
+    # ---------------------------------------------------------------- bitsets of the maps
+    @ti.func
+    def bits_run(c: ti.template(), n):
+        # the bitsets of run n's maps, as they are now
+        hw = c.hw
+        nw = (hw + 63) >> 6
+        nb = n * c.n_agents * hw
+        ub = n * c.n_agents * nw
+        cb = n * nw
+        for a in range(c.n_agents):
+            for q in range(nw):
+                c.unk[ub + a * nw + q] = ti.u64(0)
+                c.twos[ub + a * nw + q] = ti.u64(0)
+            for x in range(hw):
+                v = c.known[nb + a * hw + x]
+                if v == -1:
+                    c.unk[ub + a * nw + (x >> 6)] |= bit(x)
+                elif v == 2:
+                    c.twos[ub + a * nw + (x >> 6)] |= bit(x)
+        for q in range(nw):
+            c.cunk[cb + q] = ti.u64(0)
+        for x in range(hw):
+            if c.central[n * hw + x] == -1:
+                c.cunk[cb + (x >> 6)] |= bit(x)
+
+    @ti.func
+    def tbits_run(c: ti.template(), n):
+        # the bitset of run n's target area
+        hw = c.hw
+        nw = (hw + 63) >> 6
+        for q in range(nw):
+            c.tbits[n * nw + q] = ti.u64(0)
+        for x in range(hw):
+            if c.target[n * hw + x] != 0:
+                c.tbits[n * nw + (x >> 6)] |= bit(x)
+
+    @ti.func
+    def copy_unknown(c: ti.template(), into, src, ui, us, nw):
+        # the map at known[into:] takes the map at known[src:]'s values in its unknown cells
+        # (bitsets at ui, us), agent marks included; returns the cells it gained
+        gained = 0
+        for q in range(nw):
+            gain = c.unk[ui + q] & ~c.unk[us + q]
+            if gain != 0:
+                c.unk[ui + q] ^= gain
+                c.twos[ui + q] |= gain & c.twos[us + q]
+                gained += ti.cast(ti.math.popcnt(gain), ti.i32)
+                while gain != 0:
+                    low, j = low_bit(gain)
+                    gain ^= low
+                    c.known[into + q * 64 + j] = c.known[src + q * 64 + j]
+        return gained
+
+    @ti.func
+    def forget_marks(c: ti.template(), ka, ua, nw):
+        # the agent marks of the map at known[ka:] become free cells
+        for q in range(nw):
+            t = c.twos[ua + q]
+            c.twos[ua + q] = ti.u64(0)
+            while t != 0:
+                low, j = low_bit(t)
+                t ^= low
+                c.known[ka + q * 64 + j] = ti.cast(0, ti.i8)
+
+    # ---------------------------------------------------------------- regions
+    @ti.func
+    def reassign_run(c: ti.template(), n):
+        hw = c.hw
+        n_agents = c.n_agents
+        w = c.w
+        nb = n * n_agents * hw
+        db = n * hw
+        qb = n * (hw + 1)
+        for a in range(n_agents):
+            c.changed[n * n_agents + a] = ti.cast(0, ti.i8)
+        if c.active[n] != 0:
+            have_labels = 0
+            for i in range(n_agents):
+                ka = nb + i * hw
+                empty = 1
+                for x in range(hw):
+                    if c.known[ka + x] == -1 and c.region[ka + x] != 0 and c.target[db + x] != 0:
+                        empty = 0
+                        break
+                if empty != 0:
+                    if have_labels == 0:
+                        for x in range(hw):
+                            lab = ti.cast(c.owner[db + x], ti.i32)
+                            for a in range(n_agents):
+                                if c.region[nb + (n_agents - 1 - a) * hw + x] != 0:
+                                    lab = n_agents - 1 - a  # the lowest index wins
+                            c.labels[db + x] = lab
+                        have_labels = 1
+                    # BFS on the planning map up to the first level holding a cell unknown
+                    # centrally and in the target area (the candidates: -1 on the central map,
+                    # "region" and target the target area, nothing taken)
+                    src = c.pos[(n * n_agents + i) * 2] * w + c.pos[(n * n_agents + i) * 2 + 1]
+                    dmin, max_len, tail = k.bfs_cand(
+                        c.known, ka, c.dist, db, c.queue, qb, ti.raw_div(src, w),
+                        src - ti.raw_div(src, w) * w, c.h, w, c.central, db, c.target, db, c.target,
+                        c.target, db, 0, 1, True, True)
+                    best = hw
+                    for q in range(tail):
+                        x = c.queue[qb + q]
+                        if c.dist[db + x] == dmin and c.central[db + x] == -1 and c.target[db + x] != 0:
+                            best = ti.min(best, x)
+                    if best < hw:
+                        lab = c.labels[db + best]
+                        for x in range(hw):
+                            v = ti.cast(c.labels[db + x] == lab, ti.i8)
+                            if c.union != 0:
+                                v = v | c.region[ka + x]
+                            if v != c.region[ka + x]:
+                                c.region[ka + x] = v
+                                c.changed[n * n_agents + i] = ti.cast(1, ti.i8)
+                    elif c.union == 0:
+                        for x in range(hw):
+                            if c.region[ka + x] != 0:
+                                c.region[ka + x] = ti.cast(0, ti.i8)
+                                c.changed[n * n_agents + i] = ti.cast(1, ti.i8)
+        # the central map's known cells of the target area (coverage, completion)
+        count = ti.cast(0, ti.i64)
+        for x in range(hw):
+            if c.central[db + x] != -1 and c.target[db + x] != 0:
+                count += 1
+        c.counts[n] = count
+
+    @ti.func
+    def ranks_update(c: ti.template(), n):
+        # the ranks of every region the merge (dirty) or the reassignment (changed) touched;
+        # a region equal to one whose ranks are up to date (an earlier agent's, or an unchanged
+        # one: a group's members hold the same union) takes a copy of them
+        hw = c.hw
+        mb = n * c.n_agents
+        for a in range(c.n_agents):
+            if c.dirty[mb + a] != 0 or c.changed[mb + a] != 0:
+                src = -1
+                for b in range(c.n_agents):
+                    if src < 0 and b != a and (b < a or (c.dirty[mb + b] == 0 and c.changed[mb + b] == 0)):
+                        same = 1
+                        for x in range(hw):
+                            if c.region[(mb + a) * hw + x] != c.region[(mb + b) * hw + x]:
+                                same = 0
+                                break
+                        if same != 0:
+                            src = b
+                if src >= 0:
+                    for x in range(hw):
+                        c.rank[(mb + a) * hw + x] = c.rank[(mb + src) * hw + x]
+                else:
+                    k.ranks_run(n, a, c.region, c.rank, c.tabs, c.set_table, c.n_agents, c.h, c.w)
+
+    @ti.func
+    def close_round(c: ti.template(), n):
+        # the round's count, the coverage curve, and whether the run ends: complete, idle (at
+        # idle_limit rounds without movement, or with stop_when_idle after one when the limit
+        # is -1) or at the round cap
+        c.rounds[n] += 1
+        if c.moved[n] == 0:
+            c.idle[n] += 1
+        c.curve[n * c.curve_cap + c.rounds[n] - 1] = ti.cast(c.counts[n], ti.i32)
+        stop = 0
+        if c.counts[n] == c.target_cells[n]:
+            c.completed[n] = ti.cast(1, ti.i8)
+            stop = 1
+        if c.idle_limit >= 0:
+            if c.idle[n] >= c.idle_limit:
+                stop = 1
+        elif c.stop_when_idle != 0 and c.moved[n] == 0:
+            stop = 1
+        if c.rounds[n] >= c.round_cap:
+            stop = 1
+        if stop != 0:
+            c.active[n] = ti.cast(0, ti.i8)
+
+    _BASE["core"] = got = SimpleNamespace(
+        bits_run=bits_run, tbits_run=tbits_run, copy_unknown=copy_unknown,
+        forget_marks=forget_marks, reassign_run=reassign_run, ranks_update=ranks_update,
+        close_round=close_round)
+    return got
+
+
+def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # noqa: C901
+    ti = ensure_init()
+    from mazex.kernels.ops import _Launcher
+
+    k = primitives.get()
+    kk = SimpleNamespace(**vars(k), serial=serial, threads=n_threads())
+    layout = Layout(forms)
+    sel = forms.get("selector")
+    comm = forms.get("comm")
+    part = forms.get("partitioner")
+    for f in forms.values():
+        f.build(kk)
+    goal_mode = sel is not None and sel.mode == "goal"
+    move_mode = sel is not None and sel.mode == "move"
+    big = k.big
+    low_bit, set_cell = k.low_bit, k.set_cell
+    core = _core()
+    bits_run, tbits_run, copy_unknown = core.bits_run, core.tbits_run, core.copy_unknown
+    forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
+    close_round = core.close_round
+    int_at, float_at, seg_at = layout.int_at, layout.float_at, layout.seg_at
+
+    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
+    i16 = ti.types.ndarray(dtype=ti.i16, ndim=1)
+    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+    i64 = ti.types.ndarray(dtype=ti.i64, ndim=1)
+    u64 = ti.types.ndarray(dtype=ti.u64, ndim=1)
+    f64 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+
+    def fi(name):
+        return int_at[f"frame.{name}"]
+
+    # ---------------------------------------------------------------- goal update
+    if goal_mode:
+        choose = sel.choose
+        has_begin_update = bool(sel.has_begin_update)
+        begin_update = sel.begin_update if has_begin_update else None
+
+        @ti.func
+        def goal_run(c: ti.template(), n, start_quirk, always):
+            # the maps' bitsets (unk, twos: bits_run) are kept equal to the maps; tbits holds
+            # the target area's
+            hw = c.hw
+            nw = (hw + 63) >> 6
+            n_agents = c.n_agents
+            w = c.w
+            if c.active[n] != 0:
+                mb = n * n_agents
+                nb = mb * hw
+                db = n * hw
+                for a in range(n_agents):
+                    c.served[mb + a] = 0
+                if ti.static(has_begin_update):
+                    begin_update(c, n)
+                for i in range(n_agents):
+                    # -- the group of i: i and every agent in range of i (mult: i twice)
+                    group_size = 1
+                    for a in range(n_agents):
+                        m = 0
+                        if a == i:
+                            m = 2
+                        elif c.inr[(mb + i) * n_agents + a] != 0:
+                            m = 1
+                        c.memb[mb + a] = m
+                        if a != i:
+                            group_size += m
+                    group_size += 1  # the multiplicities sum: the agent counts twice
+                    # -- merge the group's maps into i's (members in index order fill i's
+                    # unknown cells), agent marks of members only, then copy i's map to the
+                    # members. On the bitsets: a known cell holds the truth or an agent mark
+                    # (2 on a free cell), so two maps differ only where one is unknown or where
+                    # their marks differ.
+                    ka = nb + i * hw
+                    ua = (mb + i) * nw
+                    for a in range(n_agents):
+                        if a != i and c.memb[mb + a] != 0:
+                            copy_unknown(c, ka, nb + a * hw, ua, (mb + a) * nw, nw)
+                    forget_marks(c, ka, ua, nw)
+                    for a in range(n_agents):
+                        if c.memb[mb + a] != 0:
+                            set_cell(c.known, c.unk, c.twos, ka, ua,
+                                     c.pos[(mb + a) * 2] * w + c.pos[(mb + a) * 2 + 1], 2)
+                    for a in range(n_agents):
+                        if a != i and c.memb[mb + a] != 0:
+                            kb = nb + a * hw
+                            ub2 = (mb + a) * nw
+                            for q in range(nw):
+                                diff = (c.unk[ub2 + q] & ~c.unk[ua + q]) | (c.twos[ub2 + q] ^ c.twos[ua + q])
+                                c.unk[ub2 + q] = c.unk[ua + q]
+                                c.twos[ub2 + q] = c.twos[ua + q]
+                                while diff != 0:
+                                    low, j = low_bit(diff)
+                                    diff ^= low
+                                    c.known[kb + q * 64 + j] = c.known[ka + q * 64 + j]
+                    # -- the distinct-goals rule: goals held in the group are taken
+                    use = 0
+                    if c.distinct != 0:
+                        unknown_count = 0
+                        for q in range(nw):
+                            unknown_count += ti.cast(ti.math.popcnt(c.unk[ua + q] & c.tbits[n * nw + q]), ti.i32)
+                        if unknown_count >= group_size:
+                            use = 1
+                        for x in range(hw):
+                            c.taken[db + x] = ti.cast(0, ti.i8)
+                        if use != 0:
+                            for a in range(n_agents):
+                                if c.memb[mb + a] != 0 and (start_quirk == 0 or c.served[mb + a] != 0):
+                                    c.taken[db + c.goal[(mb + a) * 2] * w + c.goal[(mb + a) * 2 + 1]] = ti.cast(1, ti.i8)
+                    if always == 0:
+                        for a in range(n_agents):
+                            g = c.goal[(mb + a) * 2] * w + c.goal[(mb + a) * 2 + 1]
+                            if c.keep_central != 0:
+                                c.goal_known[mb + a] = ti.cast(c.central[db + g] != -1, ti.i32)
+                            else:
+                                c.goal_known[mb + a] = ti.cast(c.known[nb + a * hw + g] != -1, ti.i32)
+                    c.passno[n] += 1  # a new map: Unex entries of earlier passes are stale
+                    stamp = c.passno[n]
+                    first = 1
+                    for s in range(n_agents + 1):
+                        slot = i
+                        if s > 0:
+                            slot = s - 1
+                        need = c.memb[mb + slot] != 0 and c.served[mb + slot] == 0
+                        if always == 0:
+                            need = need and c.goal_known[mb + slot] != 0
+                        if s > 0 and slot == i and c.distinct == 0:
+                            # i's second turn in its own pass: the same map, region and group
+                            # as its first, so the same answer
+                            need = False
+                        if need:
+                            best_cell = choose(c, n, slot, use, stamp, first)
+                            first = 0
+                            # no candidate: the agent's own cell (it waits)
+                            gr = c.pos[(mb + slot) * 2]
+                            gc = c.pos[(mb + slot) * 2 + 1]
+                            if best_cell >= 0:
+                                gr = ti.raw_div(best_cell, w)
+                                gc = best_cell - gr * w
+                            c.goal[(mb + slot) * 2] = gr
+                            c.goal[(mb + slot) * 2 + 1] = gc
+                            g = gr * w + gc
+                            if always == 0:
+                                if c.keep_central != 0:
+                                    c.goal_known[mb + slot] = ti.cast(c.central[db + g] != -1, ti.i32)
+                                else:
+                                    c.goal_known[mb + slot] = ti.cast(c.known[nb + slot * hw + g] != -1, ti.i32)
+                            if c.distinct != 0 and use != 0:
+                                c.taken[db + g] = ti.cast(1, ti.i8)
+                    c.served[mb + i] = 1
+
+    # ---------------------------------------------------------------- agent steps
+    if comm is not None:
+        in_range = comm.in_range
+        pair_bits = comm.pair_bits
+
+        @ti.func
+        def inrange_run(c: ti.template(), n):
+            # who is in range of whom in run n (the diagonal true)
+            mb = n * c.n_agents
+            for a in range(c.n_agents):
+                for b in range(c.n_agents):
+                    v = 1
+                    if a != b:
+                        v = in_range(c, n, a, b)
+                    c.inr[(mb + a) * c.n_agents + b] = ti.cast(v, ti.i8)
+
+        @ti.func
+        def sense_agent(c: ti.template(), n, i):
+            # agent i senses (SPEC 3): own cell free, 8 rays of view_range cells, a wall ends a ray
+            hw = c.hw
+            h = c.h
+            w = c.w
+            nw = (hw + 63) >> 6
+            ka = (n * c.n_agents + i) * hw
+            ua = (n * c.n_agents + i) * nw
+            db = n * hw
+            pb = n * c.n_agents * 2
+            r0 = c.pos[pb + 2 * i]
+            c0 = c.pos[pb + 2 * i + 1]
+            set_cell(c.known, c.unk, c.twos, ka, ua, r0 * w + c0, 0)
+            for d in ti.static(range(8)):
+                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+                for s in range(1, c.view_range + 1):
+                    rr = r0 + s * dr
+                    cc = c0 + s * dc
+                    if not (0 <= rr < h and 0 <= cc < w):
+                        break
+                    v = ti.cast(c.truth[db + rr * w + cc], ti.i32)
+                    set_cell(c.known, c.unk, c.twos, ka, ua, rr * w + cc, v)
+                    if v == 1:
+                        break
+
+        @ti.func
+        def exchange_run(c: ti.template(), n):
+            # the exchange (SPEC 4.5): marks forgotten, own cells marked, then every ordered
+            # pair in range, a copying b's values into its unknown cells; the comm model's bits
+            hw = c.hw
+            w = c.w
+            n_agents = c.n_agents
+            nw = (hw + 63) >> 6
+            nb = n * n_agents * hw
+            pb = n * n_agents * 2
+            ub = n * n_agents * nw
+            for a in range(n_agents):
+                forget_marks(c, nb + a * hw, ub + a * nw, nw)
+                set_cell(c.known, c.unk, c.twos, nb + a * hw, ub + a * nw,
+                         c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1], 2)
+            bits = ti.cast(0, ti.i64)
+            for a in range(n_agents):
+                ar = c.pos[pb + 2 * a]
+                ac = c.pos[pb + 2 * a + 1]
+                kx = nb + a * hw
+                ux = ub + a * nw
+                for b in range(n_agents):
+                    if a != b:
+                        if in_range(c, n, a, b):
+                            copy_unknown(c, kx, nb + b * hw, ux, ub + b * nw, nw)
+                            set_cell(c.known, c.unk, c.twos, kx, ux, ar * w + ac, 2)
+                            set_cell(c.known, c.unk, c.twos, kx, ux,
+                                     c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1], 2)
+                            bits += pair_bits(c, n, a, b)
+            c.comm_bits[n] += bits
+
+        @ti.func
+        def push_agent(c: ti.template(), n, i):
+            # the central map takes agent i's known values where it has none (marks as free)
+            hw = c.hw
+            nw = (hw + 63) >> 6
+            ka = (n * c.n_agents + i) * hw
+            ua = (n * c.n_agents + i) * nw
+            db = n * hw
+            cb = n * nw
+            for q in range(nw):
+                take = c.cunk[cb + q] & ~c.unk[ua + q]
+                if take != 0:
+                    c.cunk[cb + q] ^= take
+                    while take != 0:
+                        low, j = low_bit(take)
+                        take ^= low
+                        v = c.known[ka + q * 64 + j]
+                        if v == 2:
+                            v = ti.cast(0, ti.i8)
+                        c.central[db + q * 64 + j] = v
+
+        @ti.func
+        def act_run(c: ti.template(), n, i, nr, nc):
+            # the rest of agent i's step once its next cell (nr, nc) is chosen (SPEC 4): move,
+            # sense, exchange, push; returns 1 when it moved. The bitsets (bits_run) are kept
+            # equal to the maps.
+            hw = c.hw
+            w = c.w
+            n_agents = c.n_agents
+            pb = n * n_agents * 2
+            ka = (n * n_agents + i) * hw
+            sr = c.pos[pb + 2 * i]
+            sc = c.pos[pb + 2 * i + 1]
+            moved = 0
+            if nr != sr or nc != sc:
+                occupied = 0
+                for j in range(n_agents):
+                    if j != i and c.pos[pb + 2 * j] == nr and c.pos[pb + 2 * j + 1] == nc:
+                        occupied = 1
+                if occupied == 0 and c.truth[n * hw + nr * w + nc] != 1:
+                    c.steps_off[ka + sr * w + sc] += 1
+                    c.pos[pb + 2 * i] = nr
+                    c.pos[pb + 2 * i + 1] = nc
+                    c.moves[n * n_agents + i] += 1
+                    moved = 1
+            elif c.reset_stuck != 0:
+                # "cannot move" (no step): the anti-revisit counts start again
+                for x in range(hw):
+                    c.steps_off[ka + x] = 0
+            sense_agent(c, n, i)
+            exchange_run(c, n)
+            push_agent(c, n, i)
+            return moved
+
+        @ti.func
+        def goal_steps_run(c: ti.template(), n, rebuild: ti.template()):
+            # the A agent steps of a goal-mode round: plan towards the goal, then act_run; the
+            # bitsets are built first with rebuild, else they must be up to date
+            hw = c.hw
+            c.moved[n] = ti.cast(0, ti.i8)
+            if c.active[n] != 0:
+                nb = n * c.n_agents * hw
+                pb = n * c.n_agents * 2
+                db = n * hw
+                qb = n * (hw + 1)
+                if ti.static(rebuild):
+                    bits_run(c, n)
+                any_moved = 0
+                for i in range(c.n_agents):
+                    nr, nc = k.plan(c.known, nb + i * hw, c.steps_off, c.limit, c.dist, db, c.queue,
+                                    qb, c.pos[pb + 2 * i], c.pos[pb + 2 * i + 1], c.goal[pb + 2 * i],
+                                    c.goal[pb + 2 * i + 1], c.order, c.prank, db, c.use_prank,
+                                    c.h, c.w)
+                    any_moved |= act_run(c, n, i, nr, nc)
+                c.moved[n] = ti.cast(any_moved, ti.i8)
+
+    if comm is not None and part is not None:
+        merges = bool(part.merges)
+        merge = part.merge if merges else None
+        repartitions = bool(getattr(part, "repartitions", False))
+        repartition = part.repartition if repartitions else None
+
+        @ti.func
+        def regions_round(c: ti.template(), n, starting):
+            # the end of a round before any goal update (Engine.end_of_round): who is in range,
+            # the partitioner's merge, reassignment (and the central known count), the changed
+            # regions' ranks. starting: the rest of Engine.start() instead (after every agent
+            # sensed): the merge, one exchange, every agent's push, reassignment, every ranks.
+            inrange_run(c, n)
+            for a in range(c.n_agents):
+                c.dirty[n * c.n_agents + a] = ti.cast(starting, ti.i8)
+            if ti.static(merges):
+                if c.active[n] != 0 and c.n_agents > 1:
+                    merge(c, n)
+            if ti.static(repartitions):
+                if c.active[n] != 0 and starting == 0:
+                    repartition(c, n)
+            if starting != 0:
+                exchange_run(c, n)
+                for i in range(c.n_agents):
+                    push_agent(c, n, i)
+            reassign_run(c, n)
+            if c.use_rank != 0:
+                ranks_update(c, n)
+
+    def context(**values):
+        # the kernel context: the launch's arrays and scalars by name (a plain object, made
+        # while Taichi traces the kernel)
+        return Context(int_at=int_at, float_at=float_at, seg_at=seg_at,
+                       hw=values["h"] * values["w"], **values)
+
+    out = SimpleNamespace(layout=layout, forms=forms, serial=serial)
+    A8 = (np.dtype(np.int8), 1)
+    A16 = (np.dtype(np.int16), 1)
+    A32 = (np.dtype(np.int32), 1)
+    A64 = (np.dtype(np.int64), 1)
+    AU = (np.dtype(np.uint64), 1)
+    AF = (np.dtype(np.float64), 1)
+    TAIL = (A32, AF, A64, A8, A32, A64, AU, AF)  # ints, floats, seg_layout and the pools
+
+    # Every kernel reads the frame's scalars into locals first (one load each), then builds the
+    # context in its outer loop. They are spelled out: Taichi kernels take named arguments.
+    if goal_mode:
+        @ti.kernel
+        def goal_update_k(known: i8, central: i8, region: i8, target: i8, pos: i32, goal: i32,
+                          inr: i8, active: i8, rank: i32, dist: i32, queue: i32, taken: i8,
+                          unex: i32, ustamp: i32, passno: i32, memb: i32, served: i32,
+                          goal_known: i32, unk: u64, twos: u64, cunk: u64, tbits: u64,
+                          seeds: i64, rounds: i32, ints: i32, floats: f64, seg_layout: i64,
+                          p8: i8, p32: i32, p64: i64, pu64: u64, pf64: f64):
+            use_rank = ints[ti.static(fi("use_rank"))]
+            view_range = ints[ti.static(fi("view_range"))]
+            distinct = ints[ti.static(fi("distinct"))]
+            always = ints[ti.static(fi("always"))]
+            start_quirk = ints[ti.static(fi("start_quirk"))]
+            keep_central = ints[ti.static(fi("keep_central"))]
+            n_agents = ints[ti.static(fi("n_agents"))]
+            h = ints[ti.static(fi("h"))]
+            w = ints[ti.static(fi("w"))]
+            n_runs = active.shape[0]
+            ti.loop_config(serialize=serial)
+            for n in range(n_runs):
+                if active[n] != 0:
+                    bits_run(context(n_agents=n_agents, h=h, w=w, known=known, central=central,
+                                     unk=unk, twos=twos, cunk=cunk, ints=ints, floats=floats,
+                                     seg_layout=seg_layout, p8=p8, p32=p32, p64=p64, pu64=pu64,
+                                     pf64=pf64), n)
+                    tbits_run(context(n_agents=n_agents, h=h, w=w, target=target, tbits=tbits,
+                                      ints=ints, floats=floats, seg_layout=seg_layout, p8=p8,
+                                      p32=p32, p64=p64, pu64=pu64, pf64=pf64), n)
+                goal_run(context(
+                    use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
+                    keep_central=keep_central, n_agents=n_agents, h=h, w=w, known=known,
+                    central=central, region=region, target=target, pos=pos, goal=goal, inr=inr,
+                    active=active, rank=rank, dist=dist, queue=queue, taken=taken, unex=unex,
+                    ustamp=ustamp, passno=passno, memb=memb, served=served, goal_known=goal_known,
+                    unk=unk, twos=twos, tbits=tbits, seeds=seeds, rounds=rounds, ints=ints,
+                    floats=floats, seg_layout=seg_layout, p8=p8, p32=p32, p64=p64, pu64=pu64,
+                    pf64=pf64), n, start_quirk, always)
+
+        out.goal_update = _Launcher(goal_update_k, (
+            A8, A8, A8, A8, A32, A32, A8, A8, A32, A32, A32, A8, A32, A32, A32, A32, A32, A32,
+            AU, AU, AU, AU, A64, A32) + TAIL)
+
+    if comm is not None:
+        @ti.kernel
+        def steps_k(known: i8, central: i8, truth: i8, pos: i32, goal: i32, steps_off: i32,
+                    moves: i64, comm_bits: i64, moved: i8, active: i8, order: i32, prank: i32,
+                    dist: i32, queue: i32, unk: u64, twos: u64, cunk: u64, seeds: i64,
+                    rounds: i32, ints: i32, floats: f64, seg_layout: i64, p8: i8, p32: i32,
+                    p64: i64, pu64: u64, pf64: f64):
+            view_range = ints[ti.static(fi("view_range"))]
+            limit = ints[ti.static(fi("limit"))]
+            reset_stuck = ints[ti.static(fi("reset_stuck"))]
+            use_prank = ints[ti.static(fi("use_prank"))]
+            n_agents = ints[ti.static(fi("n_agents"))]
+            h = ints[ti.static(fi("h"))]
+            w = ints[ti.static(fi("w"))]
+            n_runs = active.shape[0]
+            ti.loop_config(serialize=serial)
+            for n in range(n_runs):
+                goal_steps_run(context(
+                    view_range=view_range, limit=limit, reset_stuck=reset_stuck,
+                    use_prank=use_prank, n_agents=n_agents, h=h, w=w, known=known,
+                    central=central, truth=truth, pos=pos, goal=goal, steps_off=steps_off,
+                    moves=moves, comm_bits=comm_bits, moved=moved, active=active, order=order,
+                    prank=prank, dist=dist, queue=queue, unk=unk, twos=twos, cunk=cunk,
+                    seeds=seeds, rounds=rounds, ints=ints, floats=floats, seg_layout=seg_layout,
+                    p8=p8, p32=p32, p64=p64, pu64=pu64, pf64=pf64), n, True)
+
+        out.steps = _Launcher(steps_k, (
+            A8, A8, A8, A32, A32, A32, A64, A64, A8, A8, A32, A32, A32, A32, AU, AU, AU, A64,
+            A32) + TAIL)
+
+    if comm is not None and part is not None and goal_mode:
+        @ti.func
+        def whole_goal_run(c: ti.template(), n):
+            # every round of run n: steps, then the end of the round (Engine.end_of_round). With
+            # do_start the launch begins with Engine.start() instead of a round's steps, then
+            # the first goal pick (its start_reselect rule)
+            starting = 0
+            if c.active[n] != 0:
+                # the bitsets of the maps, kept up to date by every later write
+                bits_run(c, n)
+                tbits_run(c, n)
+                starting = c.do_start
+            while c.active[n] != 0:
+                if starting != 0:
+                    for i in range(c.n_agents):
+                        sense_agent(c, n, i)
+                else:
+                    goal_steps_run(c, n, False)
+                regions_round(c, n, starting)
+                goal_run(c, n, starting * c.start_reselect, c.always | (starting * c.start_reselect))
+                if starting == 0:
+                    close_round(c, n)
+                starting = 0
+
+        @ti.kernel
+        def run_k(known: i8, central: i8, truth: i8, region: i8, owner: i16, target: i8, pos: i32,
+                  goal: i32, steps_off: i32, moves: i64, comm_bits: i64, rounds: i32, idle: i32,
+                  active: i8, completed: i8, curve: i32, target_cells: i64, rank: i32, order: i32,
+                  prank: i32, moved: i8, inr: i8, dirty: i8, changed: i8, counts: i64,
+                  labels: i32, tabs: i32, dist: i32, queue: i32, unk: u64, twos: u64, cunk: u64,
+                  taken: i8, unex: i32, ustamp: i32, passno: i32, memb: i32, served: i32,
+                  goal_known: i32, tbits: u64, seeds: i64, ints: i32, floats: f64,
+                  seg_layout: i64, p8: i8, p32: i32, p64: i64, pu64: u64, pf64: f64):
+            use_rank = ints[ti.static(fi("use_rank"))]
+            view_range = ints[ti.static(fi("view_range"))]
+            distinct = ints[ti.static(fi("distinct"))]
+            always = ints[ti.static(fi("always"))]
+            keep_central = ints[ti.static(fi("keep_central"))]
+            limit = ints[ti.static(fi("limit"))]
+            reset_stuck = ints[ti.static(fi("reset_stuck"))]
+            use_prank = ints[ti.static(fi("use_prank"))]
+            union = ints[ti.static(fi("union"))]
+            stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
+            round_cap = ints[ti.static(fi("round_cap"))]
+            curve_cap = ints[ti.static(fi("curve_cap"))]
+            set_table = ints[ti.static(fi("set_table"))]
+            idle_limit = ints[ti.static(fi("idle_limit"))]
+            do_start = ints[ti.static(fi("do_start"))]
+            start_reselect = ints[ti.static(fi("start_reselect"))]
+            n_agents = ints[ti.static(fi("n_agents"))]
+            h = ints[ti.static(fi("h"))]
+            w = ints[ti.static(fi("w"))]
+            n_runs = active.shape[0]
+            ti.loop_config(serialize=serial)
+            for n in range(n_runs):
+                whole_goal_run(context(
+                    use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
+                    keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
+                    use_prank=use_prank, union=union, stop_when_idle=stop_when_idle,
+                    round_cap=round_cap, curve_cap=curve_cap, set_table=set_table,
+                    idle_limit=idle_limit, do_start=do_start, start_reselect=start_reselect,
+                    n_agents=n_agents, h=h, w=w, known=known,
+                    central=central, truth=truth, region=region, owner=owner, target=target,
+                    pos=pos, goal=goal, steps_off=steps_off, moves=moves, comm_bits=comm_bits,
+                    rounds=rounds, idle=idle, active=active, completed=completed, curve=curve,
+                    target_cells=target_cells, rank=rank, order=order, prank=prank, moved=moved,
+                    inr=inr, dirty=dirty, changed=changed, counts=counts, labels=labels, tabs=tabs,
+                    dist=dist, queue=queue, unk=unk, twos=twos, cunk=cunk, taken=taken, unex=unex,
+                    ustamp=ustamp, passno=passno, memb=memb, served=served, goal_known=goal_known,
+                    tbits=tbits, seeds=seeds, ints=ints, floats=floats, seg_layout=seg_layout,
+                    p8=p8, p32=p32, p64=p64, pu64=pu64, pf64=pf64), n)
+
+        out.run = _Launcher(run_k, (
+            A8, A8, A8, A8, A16, A8, A32, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A32,
+            A32, A8, A8, A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A8, A32, A32, A32, A32, A32,
+            A32, AU, A64) + TAIL)
+
+    if comm is not None and part is not None and move_mode:
+        next_cell = sel.next_cell
+        begin_run = getattr(sel, "begin_run", None)
+        end_run = getattr(sel, "end_run", None)
+        has_begin_run, has_end_run = begin_run is not None, end_run is not None
+
+        @ti.func
+        def whole_move_run(c: ti.template(), n):
+            # every round of run n of a move-mode selector: its agent steps, then the end of
+            # the round; with do_start, Engine.start() first
+            thr = big
+            if c.limit >= 0:
+                thr = c.limit
+            if c.active[n] != 0:
+                if ti.static(has_begin_run):
+                    begin_run(c, n)
+                # the bitsets of the maps, kept up to date by every later write
+                bits_run(c, n)
+                starting = c.do_start
+                while c.active[n] != 0:
+                    if starting != 0:
+                        for i in range(c.n_agents):
+                            sense_agent(c, n, i)
+                    else:
+                        c.moved[n] = ti.cast(0, ti.i8)
+                        any_moved = 0
+                        for i in range(c.n_agents):
+                            nr, nc = next_cell(c, n, i, thr)
+                            any_moved |= act_run(c, n, i, nr, nc)
+                        c.moved[n] = ti.cast(any_moved, ti.i8)
+                    regions_round(c, n, starting)
+                    if starting == 0:
+                        close_round(c, n)
+                    starting = 0
+                if ti.static(has_end_run):
+                    end_run(c, n)
+
+        @ti.kernel
+        def move_run_k(known: i8, central: i8, truth: i8, region: i8, owner: i16, target: i8,
+                       pos: i32, steps_off: i32, moves: i64, comm_bits: i64, rounds: i32,
+                       idle: i32, active: i8, completed: i8, curve: i32, target_cells: i64,
+                       rank: i32, moved: i8, inr: i8, dirty: i8, changed: i8, counts: i64,
+                       labels: i32, tabs: i32, dist: i32, queue: i32, unk: u64, twos: u64,
+                       cunk: u64, seeds: i64, ints: i32, floats: f64, seg_layout: i64, p8: i8,
+                       p32: i32, p64: i64, pu64: u64, pf64: f64):
+            use_rank = ints[ti.static(fi("use_rank"))]
+            view_range = ints[ti.static(fi("view_range"))]
+            limit = ints[ti.static(fi("limit"))]
+            reset_stuck = ints[ti.static(fi("reset_stuck"))]
+            union = ints[ti.static(fi("union"))]
+            stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
+            round_cap = ints[ti.static(fi("round_cap"))]
+            curve_cap = ints[ti.static(fi("curve_cap"))]
+            set_table = ints[ti.static(fi("set_table"))]
+            idle_limit = ints[ti.static(fi("idle_limit"))]
+            do_start = ints[ti.static(fi("do_start"))]
+            start_reselect = ints[ti.static(fi("start_reselect"))]
+            n_agents = ints[ti.static(fi("n_agents"))]
+            h = ints[ti.static(fi("h"))]
+            w = ints[ti.static(fi("w"))]
+            n_runs = active.shape[0]
+            ti.loop_config(serialize=serial)
+            for n in range(n_runs):
+                whole_move_run(context(
+                    use_rank=use_rank, view_range=view_range, limit=limit,
+                    reset_stuck=reset_stuck, union=union, stop_when_idle=stop_when_idle,
+                    round_cap=round_cap, curve_cap=curve_cap, set_table=set_table,
+                    idle_limit=idle_limit, do_start=do_start, start_reselect=start_reselect,
+                    n_agents=n_agents, h=h, w=w, known=known,
+                    central=central, truth=truth, region=region, owner=owner, target=target,
+                    pos=pos, steps_off=steps_off, moves=moves, comm_bits=comm_bits, rounds=rounds,
+                    idle=idle, active=active, completed=completed, curve=curve,
+                    target_cells=target_cells, rank=rank, moved=moved, inr=inr, dirty=dirty,
+                    changed=changed, counts=counts, labels=labels, tabs=tabs, dist=dist,
+                    queue=queue, unk=unk, twos=twos, cunk=cunk, seeds=seeds, ints=ints,
+                    floats=floats, seg_layout=seg_layout, p8=p8, p32=p32, p64=p64, pu64=pu64,
+                    pf64=pf64), n)
+
+        out.run = _Launcher(move_run_k, (
+            A8, A8, A8, A8, A16, A8, A32, A32, A64, A64, A32, A32, A8, A8, A32, A64, A32, A8, A8,
+            A8, A8, A64, A32, A32, A32, A32, AU, AU, AU, A64) + TAIL)
+    return out
+
+
+# ---------------------------------------------------------------------------- frame-only kernels
+
+
+def _base() -> dict:
+    """The kernels that belong to no plugin: region reassignment and set-order ranks."""
+    serial = serial_mode()
+    if serial in _BASE:
+        return _BASE[serial]
+    ti = ensure_init()
+    from mazex.kernels.ops import _Launcher
+
+    k = primitives.get()
+    reassign_run = _core().reassign_run
+    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
+    i16 = ti.types.ndarray(dtype=ti.i16, ndim=1)
+    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+    i64 = ti.types.ndarray(dtype=ti.i64, ndim=1)
+
+    @ti.kernel
+    def reassign_k(known: i8, central: i8, region: i8, owner: i16, target: i8, pos: i32,
+                   active: i8, union: ti.i32, changed: i8, counts: i64, labels: i32, dist: i32,
+                   queue: i32, n_agents: ti.i32, h: ti.i32, w: ti.i32):
+        n_runs = counts.shape[0]
+        ti.loop_config(serialize=serial)
+        for n in range(n_runs):
+            reassign_run(Context(known=known, central=central, region=region, owner=owner,
+                                 target=target, pos=pos, active=active, union=union,
+                                 changed=changed, counts=counts, labels=labels, dist=dist,
+                                 queue=queue, n_agents=n_agents, h=h, w=w, hw=h * w), n)
+
+    @ti.kernel
+    def ranks_k(region: i8, rank: i32, todo: i8, tabs: i32, ts: ti.i32, n_agents: ti.i32,
+                h: ti.i32, w: ti.i32):
+        n_runs = todo.shape[0] // n_agents
+        ti.loop_config(serialize=serial)
+        for n in range(n_runs):
+            for a in range(n_agents):
+                if todo[n * n_agents + a] != 0:
+                    k.ranks_run(n, a, region, rank, tabs, ts, n_agents, h, w)
+
+    A8 = (np.dtype(np.int8), 1)
+    A16 = (np.dtype(np.int16), 1)
+    A32 = (np.dtype(np.int32), 1)
+    A64 = (np.dtype(np.int64), 1)
+    got = {
+        "reassign": _Launcher(reassign_k, (A8, A8, A8, A16, A8, A32, A8, int, A8, A64, A32, A32,
+                                           A32, int, int, int)),
+        "ranks": _Launcher(ranks_k, (A8, A32, A8, A32, int, int, int, int)),
+    }
+    _BASE[serial] = got
+    return got
+
+
+# ---------------------------------------------------------------------------- launchers
+def _flat(x, dtype) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=dtype).reshape(-1)
+
+
+def _inplace(**arrays) -> None:
+    for name, (arr, dtype) in arrays.items():
+        if arr.dtype != dtype or not arr.flags.c_contiguous:
+            raise TypeError(f"{name} must be a C-contiguous {np.dtype(dtype).name} array (updated in place)")
+
+
+def set_table_size(cells: int) -> int:
+    """The largest table CPython's ``set`` reaches holding ``cells`` entries: the smallest power of
+    two above ``4 * cells`` (at least 8); the size of the set-order ranks' scratch tables."""
+    size = 8
+    while size <= 4 * cells:
+        size <<= 1
+    return size
+
+
+def _first_launch(launcher, args, what: str, forms: dict) -> None:
+    """Launch ``launcher`` for the first time in this process; if it is still compiling (or
+    loading from Taichi's cache) after a second, say so on stderr."""
+    if launcher.fast is not None:
+        launcher(*args)
+        return
+    names = ", ".join(f"{role} '{getattr(f.plugin, 'name', type(f).__name__)}'"
+                      for role, f in forms.items())
+    timer = threading.Timer(1.0, lambda: print(
+        f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
+        file=sys.stderr, flush=True))
+    timer.daemon = True
+    timer.start()
+    try:
+        launcher(*args)
+    finally:
+        timer.cancel()
+
+
+class _Part:
+    """A launcher's composition, its scalars and scratch for a batch."""
+
+    def __init__(self, forms: dict, batch: int, agents: int, shape: tuple[int, int]):
+        h, w = shape
+        self.shape = (batch, agents, h, w)
+        # a batch of one run gains nothing from threads: the one-thread variant (the one `make`
+        # compiles, shared with the study's workers)
+        self.kernels = compose(forms.get("selector"), forms.get("comm"), forms.get("partitioner"),
+                               serial=serial_mode() or batch == 1)
+        self.forms = {role: f for role, f in forms.items() if f is not None}
+        self.scratch = Scratch(self.forms, batch, agents, h, w)
+
+    def tail(self, frame: dict) -> tuple:
+        b, a, h, w = self.shape
+        ints, floats = self.kernels.layout.scalars({**frame, "n_agents": a, "h": h, "w": w},
+                                                   self.forms)
+        return (ints, floats) + self.scratch.args()
+
+
+class GoalUpdate(_Part):
+    """Reusable scratch space and one call per round: :meth:`__call__` runs the goal update of every
+    active run of the batch in place on ``known`` (group merges) and ``goal``, with the selector
+    form's choices.
+
+    :param form: the selector's :class:`~mazex.kernels.protocol.SelectorKernel`.
+    :param batch: ``B``; ``agents``: ``A``; ``shape``: ``(H, W)``.
+    :param view_range: the sensor range ``R`` (the ``Unex`` rays).
+    """
+
+    def __init__(self, form, batch: int, agents: int, shape: tuple[int, int], view_range: int = 2):
+        super().__init__({"selector": form}, batch, agents, shape)
+        b, a = batch, agents
+        h, w = shape
+        hw = h * w
+        nw = (hw + 63) // 64
+        self.view_range = int(view_range)
+        self.dist = np.empty(b * hw, dtype=np.int32)
+        self.queue = np.empty(b * (hw + 1), dtype=np.int32)
+        self.taken = np.zeros(b * hw, dtype=np.int8)
+        self.unex = np.empty(b * hw, dtype=np.int32)
+        # Unex cache stamps: an entry is valid in the pass whose number it holds (kept across calls)
+        self.ustamp = np.full(b * hw, -1, dtype=np.int32)
+        self.passno = np.zeros(b, dtype=np.int32)
+        self.memb = np.empty(b * a, dtype=np.int32)
+        self.served = np.empty(b * a, dtype=np.int32)
+        self.goal_known = np.empty(b * a, dtype=np.int32)
+        # the maps' bitsets (unknown cells, agent marks), the central map's unknown cells and
+        # the target area's, built at each call (WholeRun keeps its own up to date)
+        self.unk = np.empty(b * a * nw, dtype=np.uint64)
+        self.twos = np.empty(b * a * nw, dtype=np.uint64)
+        self.cunk = np.empty(b * nw, dtype=np.uint64)
+        self.tbits = np.empty(b * nw, dtype=np.uint64)
+        self._none = np.zeros(1, dtype=np.int32)
+
+    def __call__(self, known, central, region, target, pos, goal, in_range, active, rank=None, *,
+                 distinct: bool, always: bool, start_quirk: bool, keep_central: bool, seeds,
+                 rounds) -> None:
+        """Run the update. ``known`` ``(B, A, H, W)`` int8 and ``goal`` ``(B, A, 2)`` int32 must be
+        C-contiguous (updated in place); ``region`` ``(B, A, H, W)`` bool, ``target`` and
+        ``central`` ``(B, H, W)``, ``in_range`` ``(B, A, A)``, ``active`` ``(B,)``; ``rank``
+        ``(B, A, H, W)`` int32 tie ranks (lowest wins), or ``None`` for row-major ties;
+        ``seeds`` and ``rounds`` ``(B,)`` key the runs' random streams."""
+        _inplace(known=(known, np.int8), goal=(goal, np.int32))
+        rk = self._none if rank is None else _flat(rank, np.int32)
+        tail = self.tail(dict(use_rank=int(rank is not None), view_range=self.view_range,
+                              distinct=int(distinct), always=int(always),
+                              start_quirk=int(start_quirk), keep_central=int(keep_central)))
+        args = (known.reshape(-1), _flat(central, np.int8), _flat(region, np.int8),
+                _flat(target, np.int8), _flat(pos, np.int32), goal.reshape(-1),
+                _flat(in_range, np.int8), _flat(active, np.int8), rk, self.dist, self.queue,
+                self.taken, self.unex, self.ustamp, self.passno, self.memb, self.served,
+                self.goal_known, self.unk, self.twos, self.cunk, self.tbits,
+                _flat(seeds, np.int64), _flat(rounds, np.int32)) + tail
+        _first_launch(self.kernels.goal_update, args, "goal update", self.forms)
+
+
+class AgentSteps(_Part):
+    """Scratch space and one call per round: :meth:`__call__` runs agent steps ``0 .. A-1`` of every
+    active run in place on the state arrays (goal-mode selectors: plan towards the goal) and
+    returns ``(B,)`` bool, whether any agent moved.
+
+    :param form: the comm model's :class:`~mazex.kernels.protocol.CommKernel`.
+    :param batch: ``B``; ``agents``: ``A``; ``shape``: ``(H, W)``.
+    :param view_range: the sensor range ``R``.
+    """
+
+    def __init__(self, form, batch: int, agents: int, shape: tuple[int, int], view_range: int):
+        super().__init__({"comm": form}, batch, agents, shape)
+        h, w = shape
+        hw = h * w
+        nw = (hw + 63) // 64
+        self.view_range = int(view_range)
+        self.dist = np.empty(batch * hw, dtype=np.int32)
+        self.queue = np.empty(batch * (hw + 1), dtype=np.int32)
+        self.unk = np.empty(batch * agents * nw, dtype=np.uint64)
+        self.twos = np.empty(batch * agents * nw, dtype=np.uint64)
+        self.cunk = np.empty(batch * nw, dtype=np.uint64)
+        self.moved = np.empty(batch, dtype=np.int8)
+        self._none = np.zeros(1, dtype=np.int32)
+
+    def __call__(self, known, central, truth, pos, goal, steps_off, moves, comm_bits, active, *,
+                 limit: int | None, reset_stuck: bool, order: np.ndarray, seeds, rounds,
+                 rank=None) -> np.ndarray:
+        """``known`` ``(B, A, H, W)`` int8, ``central`` ``(B, H, W)`` int8, ``pos`` ``(B, A, 2)``
+        int32, ``steps_off`` ``(B, A, H, W)`` int32, ``moves`` ``(B, A)`` int64 and ``comm_bits``
+        ``(B,)`` int64 are updated in place (C-contiguous); ``order`` is the flat trace order of
+        :func:`mazex.kernels.ops._order`, ``rank`` ``(B, H, W)`` per-run path priorities or
+        ``None``; ``seeds`` and ``rounds`` ``(B,)`` key the runs' random streams."""
+        _inplace(known=(known, np.int8), central=(central, np.int8), pos=(pos, np.int32),
+                 steps_off=(steps_off, np.int32), moves=(moves, np.int64),
+                 comm_bits=(comm_bits, np.int64))
+        tail = self.tail(dict(view_range=self.view_range, limit=-1 if limit is None else int(limit),
+                              reset_stuck=int(reset_stuck), use_prank=int(rank is not None)))
+        args = (known.reshape(-1), central.reshape(-1), _flat(truth, np.int8), pos.reshape(-1),
+                _flat(goal, np.int32), steps_off.reshape(-1), moves.reshape(-1), comm_bits,
+                self.moved, _flat(active, np.int8), order,
+                self._none if rank is None else _flat(rank, np.int32), self.dist, self.queue,
+                self.unk, self.twos, self.cunk, _flat(seeds, np.int64), _flat(rounds, np.int32)) + tail
+        _first_launch(self.kernels.steps, args, "agent steps", self.forms)
+        return self.moved.astype(bool)
+
+
+class Reassign:
+    """Scratch space and the call: :meth:`__call__` reassigns regions in place (``region`` a
+    C-contiguous ``(B, A, H, W)`` bool array) and returns ``(B,)`` int64, each run's central known
+    cells in the target area. (Which regions changed, ``changed``, is for :class:`WholeRun`.)"""
+
+    def __init__(self, batch: int, agents: int, shape: tuple[int, int]):
+        h, w = shape
+        self.shape = (batch, agents, h, w)
+        self.labels = np.empty(batch * h * w, dtype=np.int32)
+        self.dist = np.empty(batch * h * w, dtype=np.int32)
+        self.queue = np.empty(batch * (h * w + 1), dtype=np.int32)
+        self.changed = np.empty(batch * agents, dtype=np.int8)
+        self.counts = np.empty(batch, dtype=np.int64)
+
+    def __call__(self, known, central, region, owner, target, pos, active, *, union: bool):
+        k = _base()
+        b, a, h, w = self.shape
+        _inplace(region=(region, np.bool_))
+        k["reassign"](_flat(known, np.int8), _flat(central, np.int8), region.reshape(-1).view(np.int8),
+                      _flat(owner, np.int16), _flat(target, np.int8), _flat(pos, np.int32),
+                      _flat(active, np.int8), int(union), self.changed, self.counts, self.labels,
+                      self.dist, self.queue, a, h, w)
+        return self.counts.copy()
+
+
+class SetRanks:
+    """CPython set-order tie ranks of regions in one launch (``ranks_run``)."""
+
+    def __init__(self, batch: int, agents: int, shape: tuple[int, int]):
+        h, w = shape
+        self.shape = (batch, agents, h, w)
+        self.table = set_table_size(h * w)
+        self.tabs = np.empty(batch * 2 * self.table, dtype=np.int32)
+
+    def __call__(self, region: np.ndarray, rank: np.ndarray, todo: np.ndarray) -> None:
+        """Set ``rank`` ``(B, A, H, W)`` int32 (in place) for the ``(B, A)`` agents in ``todo``."""
+        k = _base()
+        b, a, h, w = self.shape
+        _inplace(rank=(rank, np.int32))
+        k["ranks"](_flat(region, np.int8), rank.reshape(-1), _flat(todo, np.int8), self.tabs,
+                   self.table, a, h, w)
+
+
+def set_ranks(region: np.ndarray) -> np.ndarray:
+    """``(N, H, W)`` int32 set-order ranks of each ``(N, H, W)`` region (see :class:`SetRanks`);
+    equal to :func:`mazex.core.api.set_order_rank` of each."""
+    n, h, w = region.shape
+    rank = np.empty((n, 1, h, w), dtype=np.int32)
+    SetRanks(n, 1, (h, w))(region.reshape(n, 1, h, w), rank, np.ones((n, 1), dtype=bool))
+    return rank.reshape(n, h, w)
+
+
+class WholeRun(_Part):
+    """Every remaining round of every active run in one launch, composed from the selector's,
+    the comm model's and the partitioner's kernel forms: :meth:`__call__` advances the state
+    arrays in place to the end of every run and returns ``(B, cap)`` int32, the central map's
+    known target cells after each round.
+
+    It uses the scratch of the per-round parts it is given (``goal`` for goal-mode selectors:
+    the goal update's, ``steps``: the agent steps', ``reassign``, ``ranks``).
+
+    :param cap: the round cap (the longest run).
+    """
+
+    def __init__(self, selector, comm, partitioner, steps: AgentSteps, reassign: Reassign,
+                 ranks: SetRanks, cap: int, goal: GoalUpdate | None = None):
+        batch, agents, h, w = steps.shape
+        super().__init__({"selector": selector, "comm": comm, "partitioner": partitioner},
+                         batch, agents, (h, w))
+        self.mode = selector.mode
+        self.exclusive = bool(getattr(selector, "exclusive", False))
+        self.goal, self.steps, self.reassign, self.ranks = goal, steps, reassign, ranks
+        self.cap = int(cap)
+        self.curve = np.zeros(batch * self.cap, dtype=np.int32)
+        self.inr = np.empty(batch * agents * agents, dtype=np.int8)
+        self.dirty = np.zeros(batch * agents, dtype=np.int8)
+
+    @staticmethod
+    def fits(selector, shape: tuple[int, int]) -> bool:
+        """Whether the selector's form takes a grid of ``shape`` (move-mode forms may not)."""
+        fits = getattr(selector, "fits", None)
+        return True if fits is None else bool(fits(*shape))
+
+    @staticmethod
+    def _check_state(s) -> None:
+        """The engine state's arrays the launch updates in place must be C-contiguous, of the
+        kernels' dtypes."""
+        _inplace(known=(s.known, np.int8), central=(s.central, np.int8), pos=(s.pos, np.int32),
+                 goal=(s.goal, np.int32), steps_off=(s.steps_off, np.int32), moves=(s.moves, np.int64),
+                 comm_bits=(s.comm_bits, np.int64), rounds=(s.rounds, np.int32),
+                 idle_rounds=(s.idle_rounds, np.int32), region=(s.region, np.bool_),
+                 active=(s.active, np.bool_), completed=(s.completed, np.bool_))
+
+    def __call__(self, s, target: np.ndarray, target_cells: np.ndarray, rank, *, limit,
+                 reset_stuck, order, prank, union: bool, stop_when_idle: bool, round_cap: int,
+                 seeds,
+                 idle_limit=None, distinct: bool = False, always: bool = False,
+                 keep_central: bool = False, start: bool = False,
+                 start_reselect: bool = False) -> np.ndarray:
+        """``s`` is the engine's :class:`~mazex.core.engine.State` (updated in place); ``rank``
+        ``(B, A, H, W)`` int32 set-order ranks of the current regions (kept up to date) or
+        ``None`` for row-major ties; ``prank`` ``(B, H, W)`` per-run path priorities or ``None``;
+        ``seeds`` ``(B,)`` the run seeds (their random streams); ``idle_limit``: end a run at
+        that many rounds without movement (``None``: the
+        ``stop_when_idle`` rule). With ``start``, the runs begin from the engine's initial
+        state: the launch does :meth:`~mazex.core.engine.Engine.start` first (and the first
+        goal pick, with ``start_reselect``), and fills ``rank``."""
+        b, a, h, w = self.shape
+        self._check_state(s)
+        st, ra = self.steps, self.reassign
+        seeds = _flat(seeds, np.int64)
+        none = st._none
+        self.curve[:] = 0
+        tail = self.tail(dict(
+            use_rank=int(rank is not None), view_range=st.view_range, distinct=int(distinct),
+            always=int(always), keep_central=int(keep_central),
+            limit=-1 if limit is None else int(limit), reset_stuck=int(reset_stuck),
+            use_prank=int(prank is not None), union=int(union), stop_when_idle=int(stop_when_idle),
+            round_cap=int(round_cap), curve_cap=self.cap, set_table=self.ranks.table,
+            idle_limit=-1 if idle_limit is None else int(idle_limit), do_start=int(start),
+            start_reselect=int(start_reselect)))
+        state = (s.known.reshape(-1), s.central.reshape(-1), _flat(s.truth, np.int8),
+                 s.region.reshape(-1).view(np.int8), _flat(s.owner, np.int16), _flat(target, np.int8),
+                 s.pos.reshape(-1))
+        if self.mode == "goal":
+            g = self.goal
+            args = state + (
+                s.goal.reshape(-1), s.steps_off.reshape(-1), s.moves.reshape(-1), s.comm_bits,
+                s.rounds, s.idle_rounds, s.active.view(np.int8), s.completed.view(np.int8),
+                self.curve, _flat(target_cells, np.int64), none if rank is None else rank.reshape(-1),
+                order, none if prank is None else _flat(prank, np.int32), st.moved, self.inr,
+                self.dirty, ra.changed, ra.counts, ra.labels, self.ranks.tabs, st.dist, st.queue,
+                st.unk, st.twos, st.cunk, g.taken, g.unex, g.ustamp, g.passno, g.memb, g.served,
+                g.goal_known, g.tbits, seeds) + tail
+        else:
+            args = state + (
+                s.steps_off.reshape(-1), s.moves.reshape(-1), s.comm_bits, s.rounds,
+                s.idle_rounds, s.active.view(np.int8), s.completed.view(np.int8), self.curve,
+                _flat(target_cells, np.int64), none if rank is None else rank.reshape(-1),
+                st.moved, self.inr, self.dirty, ra.changed, ra.counts, ra.labels, self.ranks.tabs,
+                st.dist, st.queue, st.unk, st.twos, st.cunk, seeds) + tail
+        if self.exclusive:
+            with _EXCLUSIVE_LOCK:
+                _first_launch(self.kernels.run, args, "whole-run", self.forms)
+        else:
+            _first_launch(self.kernels.run, args, "whole-run", self.forms)
+        return self.curve.reshape(b, self.cap)

@@ -1,0 +1,453 @@
+"""Method-agnostic ``ti.func`` pieces shared by the whole-run frame and the plugins' kernel forms.
+
+:func:`get` builds them once Taichi is running and returns a namespace ``k``: BFS wavefronts
+(``bfs_cand``, ``plan``), the trace-back step (``nearer``), the ``Unex`` count with its per-pass
+cache (``unex_at``, ``trace_unex``), Manhattan sums (``manhattan``), bitsets (``bit``, ``low_bit``,
+``set_cell``), CPython set-order tie ranks (``ranks_run``, ``tie_rank``), goal candidates
+(``is_cand``, ``slot_bfs``, ``nearest_first``, ``nearest_at``), per-run random draws
+(``uniform``, the twin of :func:`mazex.core.streams.uniform`), and the named scalars and scratch
+of a composition (``scalar``, ``seg``). ``k.ti`` is the Taichi module, ``k.big`` the int32 maximum.
+
+Pieces take the kernel context ``c`` (:class:`mazex.kernels.frame.Context`) as a template
+argument and compute flat offsets themselves (see :mod:`mazex.kernels.protocol` for the layout).
+Neighbour order, wherever it matters, is down, up, right, left.
+"""
+
+
+from types import SimpleNamespace
+
+from mazex.kernels.runtime import ensure_init
+
+_M64 = 1 << 64
+# CPython 3.11's tuple hash (xxHash-based) of a pair of small non-negative ints, as signed 64-bit
+# constants (Taichi literals); see hash_cell
+_XXP1, _XXP2, _XXP5 = 11400714785074694791, 14029467366897019727, 2870177450012600261
+
+
+def _signed(v: int) -> int:
+    return v - _M64 if v >= 1 << 63 else v
+
+
+_H_P1, _H_P2, _H_P5 = _signed(_XXP1), _signed(_XXP2), _signed(_XXP5)
+# splitmix64's constants (mazex.core.streams.uniform), as signed 64-bit literals
+_SM_GOLDEN = _signed(0x9E3779B97F4A7C15)
+_SM_MIX1 = _signed(0xBF58476D1CE4E5B9)
+_SM_MIX2 = _signed(0x94D049BB133111EB)
+_H_LEN2 = _signed(2 ^ (_XXP5 ^ 3527539))  # the length term of a 2-tuple
+
+_NS: dict = {}
+
+
+def get() -> SimpleNamespace:
+    """The primitives (built on first use, after Taichi has started)."""
+    if "k" not in _NS:
+        _NS["k"] = _build()
+    return _NS["k"]
+
+
+def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions)
+    ti = ensure_init()
+    big = 2147483647
+
+    # ---------------------------------------------------------------- named scalars, scratch
+    @ti.func
+    def scalar(c: ti.template(), name: ti.template()):
+        # the composition's scalar "role.name" (int32 or float64)
+        if ti.static(name in c.int_at):
+            return c.ints[ti.static(c.int_at[name])]
+        else:
+            return c.floats[ti.static(c.float_at[name])]
+
+    @ti.func
+    def seg(c: ti.template(), name: ti.template(), n):
+        # the start of run n's part of scratch segment "role.name" in its pool
+        i = ti.static(c.seg_at[name])
+        return c.seg_layout[2 * i] + n * c.seg_layout[2 * i + 1]
+
+    # ---------------------------------------------------------------- per-run random streams
+    @ti.func
+    def mix64(x):
+        # one splitmix64 step (wrapping uint64 arithmetic)
+        z = x + ti.cast(ti.i64(_SM_GOLDEN), ti.u64)
+        z = (z ^ (z >> ti.u64(30))) * ti.cast(ti.i64(_SM_MIX1), ti.u64)
+        z = (z ^ (z >> ti.u64(27))) * ti.cast(ti.i64(_SM_MIX2), ti.u64)
+        return z ^ (z >> ti.u64(31))
+
+    @ti.func
+    def uniform(c: ti.template(), n, agent, salt):
+        # run n's draw for agent and salt at its current round, in [0, 1): the same value as
+        # mazex.core.streams.uniform(seed, round, agent, salt), whatever the batch
+        h = mix64(ti.cast(c.seeds[n], ti.u64))
+        h = mix64(h ^ ti.cast(ti.cast(c.rounds[n], ti.i64), ti.u64))
+        h = mix64(h ^ ti.cast(ti.cast(agent, ti.i64), ti.u64))
+        h = mix64(h ^ ti.cast(ti.cast(salt, ti.i64), ti.u64))
+        return ti.cast(h >> ti.u64(11), ti.f64) * (1.0 / 9007199254740992.0)
+
+    # ---------------------------------------------------------------- bitsets
+    @ti.func
+    def bit(x):
+        return ti.u64(1) << ti.cast(x & 63, ti.u64)
+
+    @ti.func
+    def low_bit(x):
+        # the lowest set bit of a non-zero word, and its index
+        low = x & (~x + ti.u64(1))
+        return low, ti.cast(ti.math.popcnt(low - ti.u64(1)), ti.i32)
+
+    @ti.func
+    def set_cell(known: ti.template(), unk: ti.template(), twos: ti.template(), ka, ua, x, v):
+        # known[ka + x] = v, keeping the map's unknown and agent-mark bitsets in step
+        known[ka + x] = ti.cast(v, ti.i8)
+        b = bit(x)
+        q = ua + (x >> 6)
+        if v == -1:
+            unk[q] |= b
+        else:
+            unk[q] &= ~b
+        if v == 2:
+            twos[q] |= b
+        else:
+            twos[q] &= ~b
+
+    # ---------------------------------------------------------------- candidates, BFS
+    @ti.func
+    def is_cand(known: ti.template(), ks, region: ti.template(), rs, target: ti.template(),
+                taken: ti.template(), db, x, use):
+        # a goal candidate: unknown on the slot's map, in its region and the target area, and
+        # not taken under the distinct-goals rule (reachability is the caller's)
+        return known[ks + x] == -1 and region[rs + x] != 0 and target[db + x] != 0 and \
+            not (use != 0 and taken[db + x] != 0)
+
+    @ti.func
+    def bfs_cand(known: ti.template(), ka, dist: ti.template(), db, queue: ti.template(), qb, sr,
+                 sc, h, w, cand_map: ti.template(), cb, region: ti.template(), rs,
+                 target: ti.template(), taken: ti.template(), tb, use, stop_at_nearest,
+                 find: ti.template(), agents_block: ti.template()):
+        # BFS from (sr, sc) on the map at known[ka:] (walls block, and agent marks with
+        # agents_block: the planning map), distances at dist[db:]. With find, it notes the nearest
+        # candidate's distance and the largest candidate path length + 1 (candidates: is_cand on
+        # cand_map at cb, the target area and taken cells at tb); with stop_at_nearest it stops
+        # before expanding the nearest candidates' level: every cell of that level has been found
+        # by then, and every cell nearer is final, so the nearest candidates and the traced-back
+        # paths to them are those of the full BFS (no cell beyond that level has been found).
+        # Returns (dmin, max_len, tail); the found cells are queue[qb : qb + tail].
+        hw = h * w
+        for x in range(hw):
+            dist[db + x] = -1
+        dist[db + sr * w + sc] = 0
+        queue[qb] = sr * w + sc
+        dmin = big
+        max_len = 0
+        if ti.static(find):
+            if is_cand(cand_map, cb, region, rs, target, taken, tb, sr * w + sc, use):
+                dmin = 0
+                max_len = 1
+        head = 0
+        tail = 1
+        while head < tail:
+            cell = queue[qb + head]
+            if stop_at_nearest and dist[db + cell] >= dmin:
+                break
+            head += 1
+            r = ti.raw_div(cell, w)
+            c = cell - r * w
+            d1 = dist[db + cell] + 1
+            for k in ti.static(range(4)):
+                rr = r + ti.static((1, -1, 0, 0)[k])
+                cc = c + ti.static((0, 0, 1, -1)[k])
+                if 0 <= rr < h and 0 <= cc < w:
+                    jc = rr * w + cc
+                    v = known[ka + jc]
+                    ok = dist[db + jc] < 0 and v != 1
+                    if ti.static(agents_block):
+                        ok = ok and v != 2
+                    if ok:
+                        dist[db + jc] = d1
+                        queue[qb + tail] = jc
+                        tail += 1
+                        if ti.static(find):
+                            if is_cand(cand_map, cb, region, rs, target, taken, tb, jc, use):
+                                dmin = ti.min(dmin, d1)
+                                max_len = ti.max(max_len, d1 + 1)
+        return dmin, max_len, tail
+
+    @ti.func
+    def slot_bfs(c: ti.template(), n, slot, use, stop_at_nearest):
+        # the BFS of a goal choice: from member slot's cell on its (merged) planning map, noting
+        # its candidates; returns (dmin, max_len, tail) as bfs_cand
+        hw = c.hw
+        ks = (n * c.n_agents + slot) * hw
+        p = (n * c.n_agents + slot) * 2
+        return bfs_cand(c.known, ks, c.dist, n * hw, c.queue, n * (hw + 1), c.pos[p], c.pos[p + 1],
+                        c.h, c.w, c.known, ks, c.region, ks, c.target, c.taken, n * hw, use,
+                        stop_at_nearest, True, True)
+
+    @ti.func
+    def slot_cand(c: ti.template(), n, slot, use, x):
+        # whether cell x is a goal candidate of member slot (reachability is the caller's)
+        ks = (n * c.n_agents + slot) * c.hw
+        return is_cand(c.known, ks, c.region, ks, c.target, c.taken, n * c.hw, x, use)
+
+    @ti.func
+    def nearest_at(c: ti.template(), n, slot, use, q, dmin):
+        # queue entry q of the slot's BFS when it is one of the nearest candidates, else -1
+        x = c.queue[n * (c.hw + 1) + q]
+        out = -1
+        if c.dist[n * c.hw + x] == dmin and slot_cand(c, n, slot, use, x):
+            out = x
+        return out
+
+    @ti.func
+    def nearest_first(c: ti.template(), n, slot, use, tail, dmin):
+        # the nearest candidates of the slot's BFS (queue[: tail], nearest level dmin): how many
+        # there are, and the first by tie order (-1: none)
+        n_near = 0
+        first_rank = big
+        best = -1
+        for q in range(tail):
+            x = nearest_at(c, n, slot, use, q, dmin)
+            if x >= 0:
+                n_near += 1
+                rk = tie_rank(c, n, slot, x)
+                if rk < first_rank:
+                    first_rank = rk
+                    best = x
+        return n_near, best
+
+    @ti.func
+    def tie_rank(c: ti.template(), n, slot, x):
+        # the tie rank of cell x for member slot: its region's set-order rank, or row-major
+        rk = x
+        if c.use_rank != 0:
+            rk = c.rank[(n * c.n_agents + slot) * c.hw + x]
+        return rk
+
+    @ti.func
+    def nearer(dist: ti.template(), db, r, c, h, w):
+        # the first neighbour (down, up, right, left) one step nearer the BFS source
+        d = dist[db + r * w + c]
+        nr = -1
+        nc = -1
+        for k in ti.static(range(4)):
+            rr = r + ti.static((1, -1, 0, 0)[k])
+            cc = c + ti.static((0, 0, 1, -1)[k])
+            if nr < 0 and 0 <= rr < h and 0 <= cc < w:
+                if dist[db + rr * w + cc] == d - 1:
+                    nr = rr
+                    nc = cc
+        return nr, nc
+
+    @ti.func
+    def plan(known: ti.template(), ka, steps_off: ti.template(), limit, dist: ti.template(), db,
+             queue: ti.template(), qb, sr, sc, gr, gc, order: ti.template(), rank: ti.template(),
+             rb, use_rank, h, w):
+        # mazex.kernels.plan for one agent: BFS from (sr, sc) up to the goal (walls, agent marks
+        # and cells stepped off more than limit times block), then the trace-back; the next cell
+        nr = sr
+        nc = sc
+        if gr != sr or gc != sc:
+            hw = h * w
+            for x in range(hw):
+                dist[db + x] = -1
+            g = gr * w + gc
+            dist[db + sr * w + sc] = 0
+            queue[qb] = sr * w + sc
+            head = 0
+            tail = 1
+            while head < tail and dist[db + g] < 0:
+                cell = queue[qb + head]
+                head += 1
+                r = ti.raw_div(cell, w)
+                c = cell - r * w
+                d1 = dist[db + cell] + 1
+                for k in ti.static(range(4)):
+                    rr = r + ti.static((1, -1, 0, 0)[k])
+                    cc = c + ti.static((0, 0, 1, -1)[k])
+                    if 0 <= rr < h and 0 <= cc < w:
+                        j = rr * w + cc
+                        v = known[ka + j]
+                        if dist[db + j] < 0 and v != 1 and v != 2 and (limit < 0 or steps_off[ka + j] <= limit):
+                            dist[db + j] = d1
+                            queue[qb + tail] = j
+                            tail += 1
+            if dist[db + g] > 0:
+                r = gr
+                c = gc
+                while dist[db + r * w + c] > 0:
+                    nr = r
+                    nc = c
+                    d = dist[db + r * w + c]
+                    br = -1
+                    bc = -1
+                    best = 2147483647
+                    for k in ti.static(range(4)):
+                        rr = r + order[2 * k]
+                        cc = c + order[2 * k + 1]
+                        if use_rank != 0:
+                            rr = r + ti.static((1, -1, 0, 0)[k])
+                            cc = c + ti.static((0, 0, 1, -1)[k])
+                        if 0 <= rr < h and 0 <= cc < w:
+                            j = rr * w + cc
+                            if dist[db + j] == d - 1:
+                                if use_rank != 0:
+                                    if rank[rb + j] < best:
+                                        best = rank[rb + j]
+                                        br = rr
+                                        bc = cc
+                                elif br < 0:
+                                    br = rr
+                                    bc = cc
+                    r = br
+                    c = bc
+        return nr, nc
+
+    # ---------------------------------------------------------------- Unex, paths, distances
+    @ti.func
+    def unex_at(c: ti.template(), n, slot, x, stamp):
+        # Unex at cell x of member slot's map (unknown cells on its 8 sensor rays, a ray ending
+        # at a wall, an agent mark or the edge; mazex.kernels.unex), cached for this pass: the
+        # map does not change within a pass, and ustamp marks the entries computed in it
+        h = c.h
+        w = c.w
+        ka = (n * c.n_agents + slot) * c.hw
+        db = n * c.hw
+        if c.ustamp[db + x] != stamp:
+            r = ti.raw_div(x, w)
+            cc0 = x - r * w
+            count = 0
+            for d in ti.static(range(8)):
+                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
+                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+                alive = 1
+                for k in range(1, c.view_range + 1):
+                    rr = r + k * dr
+                    cc = cc0 + k * dc
+                    if alive == 1 and 0 <= rr < h and 0 <= cc < w:
+                        v = c.known[ka + rr * w + cc]
+                        if v == -1:
+                            count += 1
+                        if v == 1 or v == 2:
+                            alive = 0
+                    else:
+                        alive = 0
+            c.unex[db + x] = count
+            c.ustamp[db + x] = stamp
+        return c.unex[db + x]
+
+    @ti.func
+    def trace_unex(c: ti.template(), n, slot, r0, c0, stamp):
+        # sum of Unex over the shortest path traced back from (r0, c0) on the run's BFS
+        # distances, both ends, stepping to the first nearer neighbour in the order down, up,
+        # right, left (mazex.kernels.trace_sums)
+        w = c.w
+        db = n * c.hw
+        r = r0
+        cc = c0
+        total = ti.cast(unex_at(c, n, slot, r * w + cc, stamp), ti.i64)
+        while c.dist[db + r * w + cc] > 0:
+            r, cc = nearer(c.dist, db, r, cc, c.h, w)
+            total += ti.cast(unex_at(c, n, slot, r * w + cc, stamp), ti.i64)
+        return total
+
+    @ti.func
+    def manhattan(c: ti.template(), n, skip, r, cc):
+        # sum over the agents k != skip of run n of memb[k] * |cell - pos_k|_1 (memb: each
+        # agent's multiplicity in the current group, the pass's agent twice)
+        mb = n * c.n_agents
+        total = ti.cast(0, ti.i64)
+        for k in range(c.n_agents):
+            if k != skip:
+                wk = c.memb[mb + k]
+                if wk != 0:
+                    d = ti.abs(r - c.pos[(mb + k) * 2]) + ti.abs(cc - c.pos[(mb + k) * 2 + 1])
+                    total += ti.cast(wk * d, ti.i64)
+        return total
+
+    # ---------------------------------------------------------------- CPython set order
+    @ti.func
+    def hash_cell(r, c):
+        # hash((r, c)) of CPython 3.11 (64-bit): xxHash lanes over the items' hashes (an int's
+        # hash is itself), then the length term
+        acc = ti.cast(ti.i64(_H_P5), ti.u64)
+        for lane_i in ti.static(range(2)):
+            lane = ti.cast(r, ti.u64)
+            if ti.static(lane_i == 1):
+                lane = ti.cast(c, ti.u64)
+            acc = acc + lane * ti.cast(ti.i64(_H_P2), ti.u64)
+            acc = (acc << ti.u64(31)) | (acc >> ti.u64(33))
+            acc = acc * ti.cast(ti.i64(_H_P1), ti.u64)
+        acc = acc + ti.cast(ti.i64(_H_LEN2), ti.u64)
+        if acc == ~ti.u64(0):
+            acc = ti.u64(1546275796)
+        return acc
+
+    @ti.func
+    def set_insert(tab: ti.template(), tb, mask, x, hsh):
+        # CPython's probe for a free slot: slot i, then (room allowing) the 9 slots after it,
+        # then i = 5 i + 1 + perturb with perturb >>= 5 (set_add_entry / set_insert_clean)
+        perturb = hsh
+        i = hsh & ti.cast(mask, ti.u64)
+        placed = 0
+        while placed == 0:
+            ii = ti.cast(i, ti.i32)
+            probes = 0
+            if ii + 9 <= mask:
+                probes = 9
+            for j in range(probes + 1):
+                if placed == 0 and tab[tb + ii + j] < 0:
+                    tab[tb + ii + j] = x
+                    placed = 1
+            if placed == 0:
+                perturb = perturb >> ti.u64(5)
+                i = (i * ti.u64(5) + ti.u64(1) + perturb) & ti.cast(mask, ti.u64)
+
+    @ti.func
+    def ranks_run(n, a, region: ti.template(), rank: ti.template(), tabs: ti.template(), ts,
+                  n_agents, h, w):
+        # rank[cell] = position of (row, col) in list(set(row-major cells of the region)); cells
+        # outside the region rank h * w. Two tables of ts slots per run (the old and the new
+        # one of a resize).
+        hw = h * w
+        rb = (n * n_agents + a) * hw
+        cur = n * 2 * ts
+        other = cur + ts
+        mask = 7
+        for j in range(8):
+            tabs[cur + j] = -1
+        fill = 0
+        for x in range(hw):
+            if region[rb + x] != 0:
+                r = ti.raw_div(x, w)
+                set_insert(tabs, cur, mask, x, hash_cell(r, x - r * w))
+                fill += 1
+                if fill * 5 >= mask * 3:
+                    size = 8
+                    while size <= fill * 4:
+                        size <<= 1
+                    for j in range(size):
+                        tabs[other + j] = -1
+                    for j in range(mask + 1):
+                        e = tabs[cur + j]
+                        if e >= 0:
+                            re = ti.raw_div(e, w)
+                            set_insert(tabs, other, size - 1, e, hash_cell(re, e - re * w))
+                    t = cur
+                    cur = other
+                    other = t
+                    mask = size - 1
+        for x in range(hw):
+            rank[rb + x] = hw
+        idx = 0
+        for j in range(mask + 1):
+            e = tabs[cur + j]
+            if e >= 0:
+                rank[rb + e] = idx
+                idx += 1
+
+    return SimpleNamespace(
+        ti=ti, big=big, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
+        is_cand=is_cand, bfs_cand=bfs_cand, slot_bfs=slot_bfs, slot_cand=slot_cand,
+        nearest_at=nearest_at, nearest_first=nearest_first, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,
+        trace_unex=trace_unex, manhattan=manhattan, hash_cell=hash_cell, set_insert=set_insert,
+        ranks_run=ranks_run,
+    )
