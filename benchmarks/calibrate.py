@@ -2,7 +2,8 @@
 
     python benchmarks/calibrate.py [--selectors nf,cu-lvp] [--runs 200]
 
-For every row of ../shared/calibration/reference-15.csv (500 reference runs a row) it runs ``--runs``
+For every row of the reference's published 15x15 figures (500 reference runs a row; shipped as
+``mazex/core/data/reference-15.csv`` in mazex-core) it runs ``--runs``
 seeded runs here and prints ours, the reference, the relative difference and
 ``z = diff / sqrt(sd_ref^2/500 + sd_ours^2/n)``. A metric passes when it is within its relative
 tolerance (rounds and cost 5%; communication 5% for nf, 10% for the other selectors) or |z| <= 3.
@@ -16,14 +17,14 @@ import csv
 import math
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from mazex.core import ExperimentConfig, run_batch
 
-HERE = Path(__file__).resolve().parent
-DEFAULT_CSV = HERE.parent.parent / "shared" / "calibration" / "reference-15.csv"
+from importlib import resources
+
+DEFAULT_CSV = resources.files("mazex.core") / "data" / "reference-15.csv"
 METRICS = (("rounds", "rounds"), ("exploration_cost", "exploration_cost"), ("comm_cost_bits", "comm_cost_bits"))
 
 
@@ -41,7 +42,12 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--seed", type=int, default=12345)
     args = ap.parse_args(argv)
-    rows = list(csv.DictReader(open(args.csv)))
+    try:
+        with open(args.csv, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        print(f"error: calibration figures {args.csv}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     wanted = set(filter(None, args.selectors.split(",")))
     agents = set(int(a) for a in filter(None, args.agents.split(",")))
     failures = 0
