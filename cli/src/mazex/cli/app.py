@@ -36,15 +36,17 @@ class OneLineErrors(TyperGroup):
                                 standalone_mode=False, **extra)
         except typer.Exit as exc:
             sys.exit(exc.exit_code)
-        except typer.Abort:
+        except typer.Abort as exc:  # Ctrl-C outside a sweep (click turns it into Abort)
+            if isinstance(exc.__cause__, KeyboardInterrupt):
+                _fail("interrupted", 130)
             _fail("aborted", 1)
         except typer.TyperException as exc:  # usage errors, bad option values
             message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
             _fail(message, getattr(exc, "exit_code", 2) or 2)
         except PluginError as exc:
             _fail(str(exc), 1)
-        except ExploreError as exc:
-            _fail(str(exc), 2)
+        except ExploreError as exc:  # bad input: 2; an interrupted sweep: 128 + the signal
+            _fail(str(exc), getattr(exc, "exit_code", 2))
 
 
 app = typer.Typer(cls=OneLineErrors, add_completion=False,

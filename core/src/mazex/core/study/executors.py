@@ -11,7 +11,10 @@ worker per core).
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -132,6 +135,9 @@ def _watch_parent(parent: int) -> None:
 
 def _worker_init(parent: int) -> None:
     os.environ["MAZEX_THREADS"] = "1"
+    # Ctrl-C reaches the whole process group: the sweep's process decides what happens (it stops
+    # the workers), so a worker never dies half-way through a chunk on its own
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
 
 
@@ -140,6 +146,29 @@ def available_cores() -> int:
         return len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover
         return os.cpu_count() or 1
+
+
+@contextlib.contextmanager
+def _main_script_hidden():
+    """While active, processes spawned by this one do not re-run its main script or module.
+
+    ``spawn`` starts a worker by importing the parent's ``__main__`` again (from its ``__file__``,
+    or by name for ``python -m``), which reruns a script's unguarded top-level code: a plain
+    script that calls :func:`run_sweep` would start the sweep again in every worker. The workers
+    only run :func:`run_chunk` on picklable mazex objects, so they need nothing from it.
+    """
+    main = sys.modules.get("__main__")
+    saved = {k: main.__dict__[k] for k in ("__file__", "__spec__") if main is not None and k in main.__dict__}
+    for k in saved:
+        if k == "__file__":
+            del main.__file__
+        else:
+            main.__spec__ = None
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            setattr(main, k, v)
 
 
 class LocalExecutor:
@@ -160,6 +189,9 @@ class LocalExecutor:
 
     def __exit__(self, exc_type, *exc):
         if self._pool is not None:
+            if exc_type is not None:  # interrupted or failed: abandon the chunks in flight
+                for proc in list(getattr(self._pool, "_processes", {}).values()):
+                    proc.terminate()
             self._pool.shutdown(wait=exc_type is None, cancel_futures=True)
             self._pool = None
 
@@ -167,7 +199,8 @@ class LocalExecutor:
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
-        futures = {self._pool.submit(run_chunk, t): t for t in tasks}
+        with _main_script_hidden():  # the workers start during the submissions
+            futures = {self._pool.submit(run_chunk, t): t for t in tasks}
         for fut in as_completed(futures):
             task = futures[fut]
             try:

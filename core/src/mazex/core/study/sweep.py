@@ -5,7 +5,10 @@ sweep, see :mod:`mazex.core.study.plan`); the directory then keeps that map."""
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,6 +22,78 @@ from mazex.core.study.executors import ChunkTask, Outcome, make_executor
 from mazex.core.study.plan import Cell, Plan, SweepSpec, auto_chunk, chunk_ranges, params_json, rep_seed, resolve
 from mazex.core.study.progress import Progress
 from mazex.core.study.store import Store, check_out_dir, param_column
+
+
+class SweepInterrupted(ExploreError):
+    """The sweep was stopped by SIGINT (Ctrl-C) or SIGTERM. Every chunk written so far is kept
+    whole, the chunks in flight are abandoned, and the same command resumes.
+
+    :param exit_code: ``128 + signal number``: 130 for SIGINT, 143 for SIGTERM.
+    """
+
+    def __init__(self, signum: int, done: int, total: int, out: Path):
+        name = signal.Signals(signum).name
+        super().__init__(f"sweep interrupted by {name}: {done} of {total} runs are done in {out}; "
+                         "run the same command again to resume")
+        self.signum, self.done, self.total = signum, done, total
+        self.exit_code = 128 + signum
+
+
+class _Stop(BaseException):
+    """Raised by the signal handler to leave the sweep's loop (never escapes :func:`run_sweep`)."""
+
+    def __init__(self, signum: int):
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _stop_on_signals():
+    """While active, SIGINT and SIGTERM stop the sweep between chunk writes: a signal that
+    arrives while a chunk is being written takes effect once the file is in place. Yields
+    ``guard``, a context manager to put around each write. Only the main thread can take signals;
+    elsewhere nothing changes."""
+    pending: list[int] = []
+    writing = [False]
+
+    def handler(signum, frame):
+        if writing[0]:
+            pending.append(signum)
+        else:
+            raise _Stop(signum)
+
+    @contextlib.contextmanager
+    def guard():
+        writing[0] = True
+        try:
+            yield
+        finally:
+            writing[0] = False
+        if pending:
+            raise _Stop(pending[0])
+
+    if threading.current_thread() is not threading.main_thread():
+        yield contextlib.nullcontext
+        return
+    old = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield guard
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def check_not_bootstrapping() -> None:
+    """Refuse to start a sweep while a spawned worker process is importing its parent's script.
+
+    A spawned process runs the parent's main script again before it starts its task; a sweep
+    started from that script's top level, without an ``if __name__ == "__main__":`` guard,
+    would then start again in every worker.
+    """
+    import multiprocessing
+
+    if getattr(multiprocessing.current_process(), "_inheriting", False):
+        raise ExploreError("run_sweep was called while a worker process was starting (it re-runs "
+                           "the main script): put the call under `if __name__ == \"__main__\":`")
 
 
 @dataclass
@@ -102,6 +177,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     :param progress: show the progress bar (default: when stderr is a terminal).
     :raises ExploreError: bad input, before anything runs.
     """
+    check_not_bootstrapping()
     out = Path(out)
     check_out_dir(out)
     if chunk < 0:
@@ -119,20 +195,25 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
         todo = plan.total_runs - skipped
         ran = new_failed = 0
         if todo:
-            with runner:
-                size = chunk or auto_chunk(todo, runner.slots)
-                work = tasks_to_do(plan, done, size)
-                by_task = {id(task): (cell, key) for cell, key, task in work}
-                bar = Progress(todo, enabled=progress)
-                try:
-                    for task, outcomes in runner.run([t for _, _, t in work]):
-                        cell, key = by_task[id(task)]  # executors yield the tasks they were given
-                        store.write(cell, key, task.start, task.stop, records(plan, cell, outcomes))
-                        ran += len(outcomes)
-                        new_failed += sum(1 for *_, error in outcomes if error is not None)
-                        bar.update(len(outcomes))
-                finally:
-                    bar.close()
+            try:
+                with _stop_on_signals() as guard, runner:
+                    size = chunk or auto_chunk(todo, runner.slots)
+                    work = tasks_to_do(plan, done, size)
+                    by_task = {id(task): (cell, key) for cell, key, task in work}
+                    bar = Progress(todo, enabled=progress)
+                    try:
+                        for task, outcomes in runner.run([t for _, _, t in work]):
+                            cell, key = by_task[id(task)]  # executors yield the tasks they were given
+                            with guard():  # a signal now takes effect once the file is counted
+                                store.write(cell, key, task.start, task.stop,
+                                            records(plan, cell, outcomes))
+                                ran += len(outcomes)
+                                new_failed += sum(1 for *_, error in outcomes if error is not None)
+                            bar.update(len(outcomes))
+                    finally:
+                        bar.close()
+            except _Stop as stop:
+                raise SweepInterrupted(stop.signum, skipped + ran, plan.total_runs, out) from None
         failed = new_failed + store.count_failed(keys, spec.reps, before)
     return SweepResult(out, plan, plan.total_runs, skipped, ran, failed)
 
