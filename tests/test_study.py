@@ -51,7 +51,9 @@ def local_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("study") / "local"
     r = explore("sweep", *SMALL, "--workers", "2", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    assert "24 runs" in r.stdout and "runs/s" not in r.stderr  # no progress bar off a terminal
+    assert "24 runs" in r.stdout
+    # off a terminal: plain progress lines (here only the final one), never a redrawn bar
+    assert "sweep: 24/24 runs" in r.stderr and "\r" not in r.stderr
     return out
 
 
@@ -254,9 +256,23 @@ def test_progress_bar_shows_runs_rate_and_eta():
 
     from mazex.core.study.progress import Progress
 
-    quiet = io.StringIO()
-    Progress(10, stream=quiet).update(5)
-    assert quiet.getvalue() == ""  # not a terminal
+    off = io.StringIO()
+    bar = Progress(10, stream=off, enabled=False)
+    bar.update(5)
+    bar.close()
+    assert off.getvalue() == ""
+    log = io.StringIO()  # not a terminal: a plain line every line_every seconds and at the end
+    bar = Progress(10, stream=log, line_every=0.0)
+    bar.update(5)
+    bar.update(5)
+    bar.close()
+    lines = log.getvalue().splitlines()
+    assert lines[0].startswith("sweep: 5/10 runs") and "(50%," in lines[0]
+    assert lines[-1].startswith("sweep: 10/10 runs") and "\r" not in log.getvalue()
+    log = io.StringIO()
+    bar = Progress(10, stream=log)  # default: no line before 10 s have passed, then the last one
+    bar.update(5)
+    assert log.getvalue() == ""
     tty = io.StringIO()
     bar = Progress(10, stream=tty, enabled=True)
     bar.update(10)
@@ -270,7 +286,8 @@ def test_report_files_and_tables_agree_with_the_dataset(local_sweep, tmp_path, m
 
     from PIL import Image
 
-    def animate_run(config, seed, path):
+    def animate_run(config, seed, path, max_bytes=None):
+        assert max_bytes is not None and max_bytes <= 1_000_000  # report GIFs stay small
         Image.new("RGB", (8, 8), (seed % 255, 0, 0)).save(path, save_all=True, append_images=[
             Image.new("RGB", (8, 8), (0, 255, 0))])
         calls.append((config.selector, config.agents, config.size, seed))
@@ -314,6 +331,7 @@ def test_report_files_and_tables_agree_with_the_dataset(local_sweep, tmp_path, m
     for ref in re.findall(r'(?:src|href)="([^"]+)"', page):
         assert (out / ref).is_file(), ref
     assert 'class="anims"' in page and "anim-nf.gif" in page and "anim-cu-lvp.gif" in page
+    assert 'href="composite.md"' in page and 'href="summary.md"' in page
     assert len({c[1:] for c in calls}) == 1 and {c[0] for c in calls} == {"nf", "cu-lvp"}
 
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
+from pathlib import Path
 import time
 from typing import Annotated, Optional
 
@@ -51,7 +53,74 @@ class OneLineErrors(TyperGroup):
 
 app = typer.Typer(cls=OneLineErrors, add_completion=False,
                   pretty_exceptions_enable=False, rich_markup_mode=None,
-                  help="Distributed multi-agent maze exploration: runs, plugins.")
+                  context_settings={"help_option_names": ["-h", "--help"]},
+                  help="Distributed multi-agent maze exploration: run one exploration (run), list the "
+                       "plugins (plugins), kernel throughput (bench), and studies: many runs into a "
+                       "dataset (sweep), its statistics, figures and index.html (report), and "
+                       "parameter tuning (tune). `explore COMMAND -h` describes each.")
+
+#: how much goes to stderr: 0 ``--quiet`` (errors only), 1 normal, 2 ``--verbose``
+OUTPUT = {"level": 1}
+
+
+def set_output(quiet: bool = False, verbose: bool = False) -> None:
+    """Apply ``--quiet``/``--verbose`` (of ``explore`` or of a command). ``--verbose`` also shows
+    Taichi's banner, in worker processes too (``MAZEX_VERBOSE=1`` is inherited)."""
+    if quiet and verbose:
+        raise ExploreError("--quiet and --verbose exclude each other")
+    if quiet:
+        OUTPUT["level"] = 0
+    elif verbose:
+        OUTPUT["level"] = 2
+        os.environ["MAZEX_VERBOSE"] = "1"
+
+
+def quiet() -> bool:
+    return OUTPUT["level"] == 0
+
+
+def verbose() -> bool:
+    return OUTPUT["level"] == 2
+
+
+def note(text: str) -> None:
+    """A note on stderr, unless ``--quiet``."""
+    if not quiet():
+        typer.echo(text, err=True)
+
+
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="nothing on stderr but errors (no progress, no notes)")]
+VerboseOpt = Annotated[bool, typer.Option("--verbose", "-v", help="more on stderr: Taichi's banner, kernel loading times")]
+
+
+def _versions() -> str:
+    from importlib import metadata
+
+    def version(dist: str) -> str:
+        try:
+            return metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            return "not installed"
+
+    return (f"explore (mazex-cli {version('mazex-cli')}; mazex-core {version('mazex-core')}, "
+            f"mazex-kernels {version('mazex-kernels')})")
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(_versions())
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _options(
+    version: Annotated[bool, typer.Option("--version", is_eager=True, callback=_print_version,
+                                          help="print the versions and exit")] = False,
+    quiet_: QuietOpt = False,
+    verbose_: VerboseOpt = False,
+) -> None:
+    """Distributed multi-agent maze exploration."""
+    set_output(quiet_, verbose_)
 
 
 def _plugin_name(kind: str):
@@ -79,6 +148,11 @@ def parse_params(items: list[str] | None) -> dict[str, str]:
     return out
 
 
+def format_starts(starts) -> str:
+    """Agent cells as ``--starts`` takes them: ``"r,c;r,c"``."""
+    return ";".join(f"{int(r)},{int(c)}" for r, c in starts)
+
+
 def profile_table(phases: dict, runs: int) -> dict:
     """Seconds per phase for the batch, and the batch size: what ``--profile`` reports."""
     return {"runs": runs, "seconds": {k: round(v, 6) for k, v in sorted(phases.items())}}
@@ -103,7 +177,8 @@ def summary(row: dict) -> str:
     where = (f"map {row['map']} ({row['rows']}x{row['cols']})" if row.get("map") else
              f"{row['rows']}x{row['cols']} maze, obstacle_prob {row['obstacle_prob']}")
     head = (f"{row['selector']}{' (' + params + ')' if params else ''} | partitioner {row['partitioner']}"
-            f" | comm {row['comm']} | {row['agents']} agents | {where} | seed {row['seed']}")
+            f" | comm {row['comm']} | {row['agents']} agents | {where} | seed {row['seed']}"
+            + (f" | starts {row['starts']}" if row.get("starts") else ""))
     lines = [head]
     width = max(len(k) for k in SUMMARY_KEYS)
     for key in SUMMARY_KEYS:
@@ -118,7 +193,8 @@ def run(
     partitioner: Annotated[str, typer.Option(help="partitioner", callback=_plugin_name("partitioner"))] = "voronoi",
     comm: Annotated[str, typer.Option(help="communication model", callback=_plugin_name("comm"))] = "broadcast",
     agents: Annotated[int, typer.Option(help="number of agents")] = 4,
-    size: Annotated[int, typer.Option(help="maze size (grid 2*(size//2)+1 square)")] = 30,
+    size: Annotated[int, typer.Option(help="maze size N: a square grid of 2*(N//2)+1 cells a side, "
+                                           "outer wall ring included (30: 31x31)")] = 30,
     obstacle_prob: Annotated[float, typer.Option(help="obstacle probability in [0, 1]")] = 0.85,
     seed: Annotated[int, typer.Option(help="seed of the maze and starts")] = 0,
     view_range: Annotated[int, typer.Option(help="sensor range R")] = 2,
@@ -130,14 +206,21 @@ def run(
         "--map", help="run on a map file (.map MovingAI, .yaml ROS, .txt, .png) instead of a generated maze")] = None,
     starts: Annotated[Optional[str], typer.Option(
         help="fixed starts 'r,c;r,c' on the --map grid as run (default: random per seed)")] = None,
-    animate: Annotated[Optional[str], typer.Option(help="also write an animated GIF of the run")] = None,
+    animate: Annotated[Optional[str], typer.Option(help="also write an animated GIF of the run (a .gif file)")] = None,
     profile: Annotated[bool, typer.Option(help="also report the seconds spent in each phase")] = False,
     batch: Annotated[int, typer.Option(help="run seeds seed..seed+N-1 as one batch (with --profile)")] = 1,
     fused: Annotated[bool, typer.Option(
         help="built-in selectors: the whole goal update as one kernel launch a round (same results "
              "as --no-fused, their numpy select per agent)")] = True,
+    quiet_: QuietOpt = False,
+    verbose_: VerboseOpt = False,
 ) -> None:
     """Run one exploration and print its metrics."""
+    set_output(quiet_, verbose_)
+    if animate is not None:
+        from mazex.core.animate import check_gif_path
+
+        check_gif_path(animate)
     if batch < 1:
         raise ExploreError(f"batch must be at least 1, got {batch}")
     if batch > 1 and not profile:
@@ -167,14 +250,16 @@ def run(
         fixed = parse_starts(starts) if starts is not None else None
         factory = map_factory(spec, agents, fixed)
         config = map_config(config, spec)
-        for note in spec.notes:
-            typer.echo(f"note: map {spec.name}: {note}", err=True)
+        for text in spec.notes:
+            note(f"note: map {spec.name}: {text}")
     elif starts is not None:
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
     frames = None
     phases: dict | None = {} if profile else None
     # kernels compiled or loaded first (run_batch would too), to report the seconds it took
     warm_seconds = load_kernels(config, seed, maze_factory=factory, on_round=animate is not None)
+    if verbose():
+        typer.echo(f"kernels compiled or loaded in {warm_seconds:.2f} s", err=True)
     if animate is not None:
         from mazex.core.animate import run_animated
 
@@ -186,6 +271,7 @@ def run(
     if spec is not None:
         for r in rows:
             r["map"] = spec.name
+            r["starts"] = format_starts(factory(r["seed"])[1])  # replay: --starts "r,c;r,c"
     if profile and phases is not None:
         row["profile"] = profile_table(phases, len(rows))
     if as_json:
@@ -202,7 +288,7 @@ def run(
             if "whole rounds (fused)" in phases:
                 typer.echo("  (fused: every round of the batch ran in one kernel launch, so its "
                            "phases are not timed apart; --no-fused times each phase)")
-            elif "group maps" not in phases and "selection" in phases:
+            elif fused and "group maps" not in phases and "selection" in phases:
                 typer.echo("  (fused goal update: selection includes the group maps and distance "
                            "fields; --no-fused times them apart)")
             for name, sec in sorted(phases.items(), key=lambda kv: -kv[1]):

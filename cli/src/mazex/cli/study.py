@@ -11,7 +11,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from mazex.cli.app import app
+from mazex.cli.app import QuietOpt, VerboseOpt, app, quiet, set_output
 from mazex.core import ExploreError, PluginError
 
 PAPER_SELECTORS = "nf,cu-mnm,cu-jgr,cu-bso,hedac,cu-lvp"
@@ -50,7 +50,7 @@ def _installed_paper_selectors() -> str:
 
 
 def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
-          map_path=None):
+          map_path=None, revisit_limit=4, round_cap=0):
     """The :class:`SweepSpec`; with ``map_path`` the map is loaded (and checked) now, before any
     work, and ``--size`` is not used."""
     from mazex.core.study.plan import SweepSpec
@@ -69,7 +69,8 @@ def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, 
         agents=split_list("--agents", agents, int), sizes=sizes,
         obstacle_probs=split_list("--obstacle-prob", obstacle_prob, float), reps=reps, seed=seed,
         partitioner=partitioner, comm=comm, view_range=view_range, params=split_params(param),
-        map=map_path)
+        map=map_path, revisit_limit=None if revisit_limit < 0 else revisit_limit,
+        round_cap=round_cap or None)
 
 
 def _check_out(out: Path) -> None:
@@ -90,9 +91,18 @@ ExecutorOpt = Annotated[str, typer.Option(help="local (worker processes) or dask
 SchedulerOpt = Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")]
 WorkersOpt = Annotated[int, typer.Option(help="local worker processes (0: one per core; 1: in this process)")]
 ChunkOpt = Annotated[int, typer.Option(help="reps per chunk (0: automatic); results do not depend on it")]
+RevisitOpt = Annotated[int, typer.Option(help="anti-revisit threshold; -1 switches it off")]
+RoundCapOpt = Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")]
+SizesOpt = Annotated[str, typer.Option(
+    help="maze sizes N, comma-separated; N gives a 2*(N//2)+1 square grid (30: 31x31)")]
 MapOpt = Annotated[Optional[str], typer.Option(
     "--map", help="run every cell on this map file (.map, .yaml, .txt, .png) with random starts "
                   "per seed; --size is not used, --obstacle-prob takes at most one value")]
+
+
+def _progress() -> dict:
+    """``run_sweep``'s output arguments under ``--quiet``."""
+    return {"progress": False, "quiet": True} if quiet() else {}
 
 
 def _report_failures(result) -> None:
@@ -109,26 +119,33 @@ def sweep(
     partitioner: PartitionerOpt = "voronoi",
     comm: CommOpt = "broadcast",
     agents: Annotated[str, typer.Option(help="agent counts, comma-separated")] = PAPER_AGENTS,
-    size: Annotated[str, typer.Option(help="maze sizes, comma-separated")] = "30",
+    size: SizesOpt = "30",
     obstacle_prob: Annotated[str, typer.Option(help="obstacle probabilities, comma-separated")] = "0.85,0.15",
     reps: Annotated[int, typer.Option(help="repetitions per cell")] = 500,
     seed: SeedOpt = 0,
     view_range: ViewOpt = 2,
     param: ParamOpt = None,
+    revisit_limit: RevisitOpt = 4,
+    round_cap: RoundCapOpt = 0,
     executor: ExecutorOpt = "local",
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
+    quiet_: QuietOpt = False,
+    verbose_: VerboseOpt = False,
 ) -> None:
-    """Run every selector x agents x size x obstacle_prob x rep into a Parquet dataset (resumable)."""
+    """Run every selector x agents x size x obstacle_prob x rep into a Parquet dataset (resumable).
+
+    Ctrl-C or SIGTERM stops it (exit 130 or 143); the same command resumes."""
+    set_output(quiet_, verbose_)
     from mazex.core.study.sweep import run_sweep
 
     _check_out(out)
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
-                 map_path)
+                 map_path, revisit_limit, round_cap)
     _report_failures(run_sweep(spec, out, executor=executor, workers=workers, scheduler=scheduler,
-                               chunk=chunk))
+                               chunk=chunk, **_progress()))
 
 
 @app.command()
@@ -138,12 +155,22 @@ def report(
     baseline: Annotated[Optional[str], typer.Option(
         help="method of the paired comparisons (default: nf when present)")] = None,
     animate: Annotated[bool, typer.Option(help="animate every method on one maze (needs mazex.core.animate)")] = True,
+    formats: Annotated[str, typer.Option(
+        "--format", help="figure formats, comma-separated: png, pdf, svg (index.html shows png or svg)")] = "png",
+    quiet_: QuietOpt = False,
+    verbose_: VerboseOpt = False,
 ) -> None:
-    """Statistics, the paper's figure, the composite index, paired comparisons and index.html."""
+    """Statistics, the paper's figure, the composite index, paired comparisons and index.html.
+
+    Metrics: exploration_time (s, the paper's mean agent-step time x rounds), rounds, exploration
+    cost (moves), efficiency (known cells per move; higher is better) and communication (bits);
+    lower is better for all but efficiency. README "Metrics" defines each."""
+    set_output(quiet_, verbose_)
     from mazex.core.study.report import make_report
 
     _check_out(out)
-    result = make_report(dataset, out, baseline=baseline, animate=animate)
+    result = make_report(dataset, out, baseline=baseline, animate=animate,
+                         formats=split_list("--format", formats))
     typer.echo(f"report: {result.runs} runs ({result.failed} failed) -> {out / 'index.html'}")
 
 
@@ -155,26 +182,35 @@ def tune(
     partitioner: PartitionerOpt = "voronoi",
     comm: CommOpt = "broadcast",
     agents: Annotated[str, typer.Option(help="agent counts, comma-separated")] = PAPER_AGENTS,
-    size: Annotated[str, typer.Option(help="maze sizes, comma-separated")] = "15,30,50",
+    size: SizesOpt = "15,30,50",
     obstacle_prob: Annotated[str, typer.Option(help="obstacle probabilities, comma-separated")] = "0.85,0.15",
     reps: Annotated[int, typer.Option(help="repetitions per cell")] = 100,
     seed: SeedOpt = 0,
     view_range: ViewOpt = 2,
+    revisit_limit: RevisitOpt = 4,
+    round_cap: RoundCapOpt = 0,
     executor: ExecutorOpt = "local",
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
+    quiet_: QuietOpt = False,
+    verbose_: VerboseOpt = False,
 ) -> None:
-    """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/)."""
+    """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/).
+
+    Every (size, agents, obstacle_prob) cell and metric (exploration_time, rounds, cost,
+    efficiency, communication) is one vote per pair of candidates."""
+    set_output(quiet_, verbose_)
     from mazex.core.study.tune import run_tune
 
     _check_out(out)
     if not param:
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
-                 map_path)
-    result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk)
+                 map_path, revisit_limit, round_cap)
+    result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk,
+                      **_progress())
     best = result.table.iloc[0]
     typer.echo(f"copeland: best {best['selector']} (score {best['score']}) -> "
                f"{out / '_tune' / 'copeland.csv'}")

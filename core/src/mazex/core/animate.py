@@ -1,15 +1,20 @@
 """Animated GIFs of one run: :func:`animate_run` (``explore run --animate out.gif``).
 
 One frame per round, the first showing the state after the start (so ``rounds + 1`` frames). A
-frame shows the ground truth faded (light grey free cells, mid-grey walls) where the central map
-does not know it yet, the central known map (white free cells, dark walls), each agent's region
-tinted with the agent's colour (strongly on known cells, lightly on unknown ones; a cell in several
-regions gets diagonal stripes of their colours), the agents (discs), and for frontier selectors (``mode ==
-"goal"``) each agent's goal (a square outline) and its planned path (dots). The planned path is
+frame shows the ground truth in greys where the central map does not know it yet (mid-grey free
+cells, dark grey walls), the central known map (white free cells, near-black walls), each agent's
+region tinted with the agent's colour (strongly on known cells, faintly on the grey unknown ones,
+so known and unknown stay apart; a cell in several regions gets diagonal stripes of their
+colours), the agents (discs), and for frontier selectors (``mode == "goal"``) each agent's goal (a
+square outline) and its planned path (dots). The planned path is
 recomputed for display like the engine plans it: a BFS from the agent on its own known map
 (unknown and free cells passable, walls and agents blocking), traced back in the selector's
 ``path_order`` (the engine also avoids cells barred by the anti-revisit rule, which the picture
-does not). A strip below the grid holds the round number, the coverage and a legend.
+does not). A strip below the grid holds the round number, the coverage and a legend, whose
+swatches are drawn exactly like the cells: each agent's disc on its region's tint.
+
+Colours come from one fixed palette (Okabe-Ito first, colour-blind safe), so every frame shares it.
+``max_bytes`` keeps a GIF under a size by keeping every k-th frame (the first and last always).
 
 Cells are drawn at 14 px up to 42 cells a side and smaller on larger maps (at least 3 px).
 """
@@ -33,17 +38,20 @@ MIN_CELL_PX = 3
 TARGET_PX = 600
 MIN_WIDTH = 360
 
-TRUTH_FREE = (226, 226, 226)
-TRUTH_WALL = (172, 172, 172)
+TRUTH_FREE = (176, 176, 176)   # unknown free: mid grey
+TRUTH_WALL = (112, 112, 112)   # unknown wall: dark grey
 KNOWN_FREE = (255, 255, 255)
-KNOWN_WALL = (40, 40, 48)
+KNOWN_WALL = (28, 28, 34)
 BACKGROUND = (250, 250, 250)
 TEXT = (20, 20, 20)
+OUTLINE = (120, 120, 120)
+RULE = (200, 200, 200)
 REGION_ALPHA = 0.40   # region tint on known cells
-UNKNOWN_ALPHA = 0.15  # and on cells the central map does not know yet
+UNKNOWN_ALPHA = 0.20  # and on cells the central map does not know yet
+#: Okabe & Ito's colour-blind-safe colours (black left for the walls), then a few more
 _BASE_COLOURS = (
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-    (140, 86, 75), (227, 119, 194), (188, 189, 34), (23, 190, 207), (0, 0, 128),
+    (0, 114, 178), (230, 159, 0), (0, 158, 115), (213, 94, 0), (204, 121, 167),
+    (86, 180, 233), (240, 228, 66), (128, 64, 160), (120, 80, 40), (0, 80, 80),
 )
 
 
@@ -64,6 +72,21 @@ def cell_px(rows: int, cols: int) -> int:
 
 def _darker(c, f=0.6):
     return tuple(int(v * f) for v in c)
+
+
+def tinted(base, colour, alpha: float) -> tuple[int, int, int]:
+    """``base`` with ``alpha`` of ``colour`` over it, rounded as the frames round it."""
+    mixed = (1 - alpha) * np.asarray(base, dtype=np.float64) + alpha * np.asarray(colour, dtype=np.float64)
+    return tuple(int(v) for v in mixed.astype(np.uint8))
+
+
+def frame_colours(agent_cols) -> list[tuple[int, int, int]]:
+    """Every colour a frame draws: the cells, each agent's tints, disc and goal colour, the text."""
+    out = [KNOWN_FREE, KNOWN_WALL, TRUTH_FREE, TRUTH_WALL, BACKGROUND, TEXT, OUTLINE, RULE, (0, 0, 0)]
+    for col in agent_cols:
+        out += [tuple(col), _darker(col), tinted(KNOWN_FREE, col, REGION_ALPHA),
+                tinted(TRUTH_FREE, col, UNKNOWN_ALPHA)]
+    return list(dict.fromkeys(out))
 
 
 class FrameRenderer:
@@ -89,6 +112,7 @@ class FrameRenderer:
         self.grid_w, self.grid_h = self.W * self.cell, self.H * self.cell
         self.width = max(self.grid_w, MIN_WIDTH)
         self.frames: list = []
+        self._palette = None  # built on the first frame
         self.legend, self.title_h = self._legend()
         self.height = self.grid_h + self.legend.height
 
@@ -106,8 +130,7 @@ class FrameRenderer:
         items = [("rect", KNOWN_FREE, "known free"), ("rect", KNOWN_WALL, "known wall"),
                  ("rect", TRUTH_FREE, "unknown free"), ("rect", TRUTH_WALL, "unknown wall")]
         for i, col in enumerate(self.colours):
-            items.append(("agent", col, f"agent {i}"))
-        items.append(("tint", self.colours[0], "region (tint)"))
+            items.append(("agent", col, f"agent {i} + region"))
         if self.goals:
             items.append(("goal", self.colours[0], "goal"))
             items.append(("path", self.colours[0], "planned path"))
@@ -125,17 +148,15 @@ class FrameRenderer:
         height = y + line_h + pad
         img = Image.new("RGB", (self.width, height), BACKGROUND)
         d = ImageDraw.Draw(img)
-        d.line([(0, 0), (self.width, 0)], fill=(200, 200, 200))
+        d.line([(0, 0), (self.width, 0)], fill=RULE)
         for x, y, kind, col, text in places:
             top = y + (line_h - sw) // 2 - 2
             box = [x, top, x + sw - 1, top + sw - 1]
             if kind == "rect":
-                d.rectangle(box, fill=col, outline=(120, 120, 120))
-            elif kind == "tint":
-                tint = tuple(int((1 - REGION_ALPHA) * a + REGION_ALPHA * c) for a, c in zip(KNOWN_FREE, col))
-                d.rectangle(box, fill=tint, outline=(120, 120, 120))
-            elif kind == "agent":
-                d.ellipse(box, fill=col, outline=(0, 0, 0))
+                d.rectangle(box, fill=col, outline=OUTLINE)
+            elif kind == "agent":  # the disc on its region's tint, as on the grid
+                d.rectangle(box, fill=tinted(KNOWN_FREE, col, REGION_ALPHA), outline=OUTLINE)
+                d.ellipse([box[0] + 2, box[1] + 2, box[2] - 2, box[3] - 2], fill=col, outline=(0, 0, 0))
             elif kind == "goal":
                 d.rectangle(box, outline=_darker(col), width=2)
             elif kind == "path":
@@ -217,20 +238,56 @@ class FrameRenderer:
         if self.label:
             title += f"   {self.label}"
         d.text((6, self.grid_h + 6), title, fill=TEXT, font=self.font)
-        self.frames.append(img.convert("P", palette=self._Image.Palette.ADAPTIVE, colors=255))
+        self.frames.append(self._to_palette(img))
 
-    def save(self, path: str | Path) -> int:
-        """Write the frames as a looping GIF, atomically (a temporary file, then ``os.replace``)."""
+    def _to_palette(self, img):
+        """The frame in palette mode: on the fixed palette of :func:`frame_colours` (shared by
+        every frame, so the GIF needs one) when it fits in 256 colours."""
+        if self._palette is None:
+            colours = frame_colours(self.colours)
+            if len(colours) > 256:
+                self._palette = False
+            else:
+                flat = [v for c in colours for v in c]
+                self._palette = self._Image.new("P", (1, 1))
+                self._palette.putpalette(flat + flat[:3] * (256 - len(colours)))
+        if self._palette is False:
+            return img.convert("P", palette=self._Image.Palette.ADAPTIVE, colors=255)
+        return img.quantize(palette=self._palette, dither=self._Image.Dither.NONE)
+
+    def encode(self, stride: int = 1) -> tuple[bytes, int]:
+        """The GIF of every ``stride``-th frame (the last always), and its frame count."""
+        import io
+
+        keep = self.frames[::stride]
+        if (len(self.frames) - 1) % stride:
+            keep.append(self.frames[-1])
+        durations = [FRAME_MS] * len(keep)
+        durations[-1] = LAST_FRAME_MS
+        buf = io.BytesIO()
+        keep[0].save(buf, format="GIF", save_all=True, append_images=keep[1:], duration=durations,
+                     loop=0, disposal=1, optimize=False)
+        return buf.getvalue(), len(keep)
+
+    def save(self, path: str | Path, max_bytes: int | None = None) -> int:
+        """Write the frames as a looping GIF, atomically (a temporary file, then ``os.replace``).
+
+        :param max_bytes: keep every k-th frame, k as small as gives a file of at most this size.
+        :returns: the frames written.
+        """
         if not self.frames:
             raise ExploreError("no frames to write")
         path = Path(path)
-        durations = [FRAME_MS] * len(self.frames)
-        durations[-1] = LAST_FRAME_MS
+        data, count = self.encode()
+        stride = 1
+        while max_bytes is not None and len(data) > max_bytes and count > 2:
+            # frames cost about the same: aim at the size, then step on if still too big
+            stride = max(stride + 1, int(stride * len(data) / max_bytes))
+            data, count = self.encode(stride)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
         try:
             with os.fdopen(fd, "wb") as fh:
-                self.frames[0].save(fh, format="GIF", save_all=True, append_images=self.frames[1:],
-                                    duration=durations, loop=0, disposal=1, optimize=False)
+                fh.write(data)
             mask = os.umask(0)
             os.umask(mask)
             os.chmod(tmp, 0o666 & ~mask)  # mkstemp's 0600 would outlive the rename
@@ -241,11 +298,18 @@ class FrameRenderer:
             except FileNotFoundError:
                 pass
             raise
-        return len(self.frames)
+        return count
 
 
-def _check_target(path) -> Path:
+def check_gif_path(path) -> Path:
+    """The animation's file: it must end in ``.gif`` (the only format written), and its folder
+    must exist.
+
+    :raises ExploreError: one line naming the problem.
+    """
     path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise ExploreError(f"animation {path}: only GIF is written; give a file ending in .gif")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise ExploreError(f"animation {path}: folder {parent} does not exist")
@@ -254,14 +318,17 @@ def _check_target(path) -> Path:
     return path
 
 
-def run_animated(config, seed: int, path, maze_factory=None, **kwargs) -> tuple[dict, int]:
+def run_animated(config, seed: int, path, maze_factory=None, max_bytes: int | None = None,
+                 **kwargs) -> tuple[dict, int]:
     """One run with every round drawn; writes the GIF and returns ``(result row, frame count)``.
 
+    :param max_bytes: keep the GIF at most this big (every k-th frame; see
+        :meth:`FrameRenderer.save`).
     :param kwargs: passed on to :func:`mazex.core.run_batch` (e.g. ``registry``).
     """
     from mazex.core.experiment import run_batch
 
-    path = _check_target(path)
+    path = check_gif_path(path)
     holder: dict = {}
 
     def on_round(engine):
@@ -272,16 +339,17 @@ def run_animated(config, seed: int, path, maze_factory=None, **kwargs) -> tuple[
         r.capture(engine)
 
     row = run_batch(config, [seed], maze_factory=maze_factory, on_round=on_round, **kwargs)[0]
-    return row, holder["r"].save(path)
+    return row, holder["r"].save(path, max_bytes)
 
 
-def animate_run(config, seed: int, path, maze_factory=None) -> int:
+def animate_run(config, seed: int, path, maze_factory=None, max_bytes: int | None = None) -> int:
     """Run ``config`` once with ``seed`` and write an animated GIF of it to ``path``.
 
     :param config: an :class:`~mazex.core.ExperimentConfig`.
     :param seed: the run's seed (maze and starts, or starts on a map's ``maze_factory``).
     :param path: the GIF to write (atomically).
     :param maze_factory: ``seed -> (grid, starts)`` instead of the generator (e.g. a map).
-    :returns: the number of frames (the run's rounds + 1).
+    :param max_bytes: keep the GIF at most this big by keeping every k-th frame.
+    :returns: the number of frames written (the run's rounds + 1 without ``max_bytes``).
     """
-    return run_animated(config, seed, path, maze_factory)[1]
+    return run_animated(config, seed, path, maze_factory, max_bytes)[1]

@@ -1,13 +1,15 @@
 """Lazy Taichi start-up.
 
 Taichi prints a banner on import and must not be initialised before a process forks (the child
-hangs). This module imports Taichi only when a kernel is first needed, sends the banner to stderr,
-and refuses, with a clear error, to run kernels in a forked child of an initialised parent.
+hangs). This module imports Taichi only when a kernel is first needed, drops the banner (it goes to
+stderr when ``MAZEX_VERBOSE=1``, which ``explore --verbose`` sets), and refuses, with a clear error,
+to run kernels in a forked child of an initialised parent.
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import sys
 import threading
@@ -27,6 +29,11 @@ def _threads_from_env() -> int | None:
     return None
 
 
+def _banner_stream():
+    """Where Taichi's start-up banner goes: stderr with ``MAZEX_VERBOSE=1``, else nowhere."""
+    return sys.stderr if os.environ.get("MAZEX_VERBOSE") == "1" else io.StringIO()
+
+
 def ensure_init(threads: int | None = None):
     """Import and initialise Taichi on the CPU backend once per process; return the module.
 
@@ -44,7 +51,7 @@ def ensure_init(threads: int | None = None):
         if _state["ti"] is None:
             # Taichi's import logs at info level before ti.init can lower it
             os.environ.setdefault("TI_LOG_LEVEL", "warn")
-            with contextlib.redirect_stdout(sys.stderr):
+            with contextlib.redirect_stdout(_banner_stream()):
                 import taichi as ti
 
                 if threads is None:

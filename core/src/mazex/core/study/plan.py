@@ -99,7 +99,7 @@ class Cell:
                                 comm=base.comm, agents=self.agents, size=self.size,
                                 obstacle_prob=self.obstacle_prob,
                                 selector_params=self.variant.params_dict,
-                                options=ModelOptions(view_range=base.view_range))
+                                options=base.options())
 
 
 @dataclass(frozen=True)
@@ -115,13 +115,25 @@ class Base:
     view_range: int = 2
     map: str | None = None
     map_digest: str | None = None
+    revisit_limit: int | None = 4
+    round_cap: int | None = None
 
     def as_dict(self) -> dict:
         out = {"seed": self.seed, "partitioner": self.partitioner, "comm": self.comm,
                "view_range": self.view_range}
         if self.map is not None:  # absent for maze sweeps, so their cell keys are unchanged
             out.update(map=self.map, map_digest=self.map_digest)
+        # the model quirks only when they differ from the defaults (older keys stay the same)
+        if self.revisit_limit != 4:
+            out["revisit_limit"] = self.revisit_limit
+        if self.round_cap is not None:
+            out["round_cap"] = self.round_cap
         return out
+
+    def options(self) -> ModelOptions:
+        """The runs' model options."""
+        return ModelOptions(view_range=self.view_range, revisit_limit=self.revisit_limit,
+                            round_cap=self.round_cap)
 
 
 def grid_digest(grid) -> str:
@@ -140,6 +152,8 @@ class SweepSpec:
         several variants; several parameters make their product.
     :param label_params: name every variant by its parameters (``cu-lvp[lambda=0.3]``) even when a
         selector has only one variant (used by ``tune``).
+    :param revisit_limit: the anti-revisit threshold (``None``: off); :param round_cap: the round
+        cap (``None``: ``10 * rows * cols``); both as in :class:`mazex.core.ModelOptions`.
     :param map: a map file (see :func:`mazex.core.maps.load_map`) that every run uses instead of a
         generated maze. ``sizes`` is then not used (the cells' size is the map's
         ``max(rows, cols)``) and ``obstacle_probs`` must be the default or one value (the default
@@ -158,11 +172,14 @@ class SweepSpec:
     params: tuple[tuple[str, tuple[str, ...]], ...] = ()
     label_params: bool = False
     map: str | None = None
+    revisit_limit: int | None = 4
+    round_cap: int | None = None
 
     @property
     def base(self) -> Base:
         """The shared settings without the map's identity (see :attr:`Plan.base`)."""
-        return Base(self.seed, self.partitioner, self.comm, self.view_range)
+        return Base(self.seed, self.partitioner, self.comm, self.view_range,
+                    revisit_limit=self.revisit_limit, round_cap=self.round_cap)
 
 
 @dataclass
@@ -227,11 +244,12 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
             raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")
     partitioner = registry.get("partitioner", spec.partitioner).name
     comm = registry.get("comm", spec.comm).name
+    quirks = dict(revisit_limit=spec.revisit_limit, round_cap=spec.round_cap)
     if map_spec is None:
-        base = Base(spec.seed, partitioner, comm, spec.view_range)
+        base = Base(spec.seed, partitioner, comm, spec.view_range, **quirks)
     else:
         base = Base(spec.seed, partitioner, comm, spec.view_range, map_spec.name,
-                    grid_digest(map_spec.grid))
+                    grid_digest(map_spec.grid), **quirks)
     selectors = _dedupe([registry.get("selector", s.strip()).name for s in spec.selectors])
 
     # which parameter values apply to which selector

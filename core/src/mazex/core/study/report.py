@@ -4,8 +4,10 @@ Files written to the report directory:
 
 - ``summary.csv`` / ``summary.md``: per (selector, size, obstacle_prob, agents, metric) n, mean,
   std, sem and the 95% confidence interval of the mean.
-- ``metrics.png`` (``metrics-size<N>.png`` per size when there are several): the paper's figure.
-- ``composite.csv`` / ``composite.md`` / ``composite.png``: the composite index (SPEC section 8).
+- ``metrics.png`` (``metrics-size<N>.png`` per size when there are several): the paper's figure;
+  with ``formats``, also (or instead) ``.pdf`` / ``.svg``.
+- ``composite.csv`` / ``composite.md`` / ``composite.png`` (``composite-size<N>.png`` per size):
+  the composite index (SPEC section 8).
 - ``paired.csv`` / ``paired.md``: every method against the baseline on the identical mazes.
 - ``anim-<selector>.gif``: one animation per method on the same maze, when ``mazex.core.animate``
   is installed.
@@ -32,6 +34,8 @@ from mazex.core.study.stats import (cell_means, composite_index, method_order, o
                                     summarize, with_methods)
 from mazex.core.study.store import check_out_dir
 from mazex.core.study.sweep import load_runs
+
+GIF_MAX_BYTES = 1_000_000  # each report animation keeps every k-th round to stay under this
 
 SHORT = {"exploration_time": "time (s)", "rounds": "rounds", "exploration_cost": "cost",
          "exploration_efficiency": "efficiency", "comm_cost_bits": "comm (bits)"}
@@ -136,6 +140,15 @@ def _sweep_map(df: pd.DataFrame, dataset: Path | None):
     return spec, None
 
 
+def _quirks(dataset: Path | None) -> dict:
+    """The sweep's non-default model options (``revisit_limit``, ``round_cap``) from its
+    ``_sweep.json``, for re-running a run of it."""
+    from mazex.core.study.store import read_manifest
+
+    base = read_manifest(dataset).get("base", {}) if dataset is not None else {}
+    return {k: base[k] for k in ("revisit_limit", "round_cap") if k in base}
+
+
 def animations(df: pd.DataFrame, methods: list[str], out: Path,
                dataset: Path | None = None) -> tuple[list[tuple[str, str, int]], str]:
     """One GIF per method on the same maze (the first rep of one cell), if ``mazex.core.animate``
@@ -173,10 +186,13 @@ def animations(df: pd.DataFrame, methods: list[str], out: Path,
                                   agents=int(r["agents"]), size=int(r["size"]),
                                   obstacle_prob=float(r["obstacle_prob"]),
                                   selector_params=json.loads(r["params"]),
-                                  options=ModelOptions(view_range=int(r["view_range"])))
+                                  options=ModelOptions(view_range=int(r["view_range"]),
+                                                       **_quirks(dataset)))
         name = f"anim-{_slug(method)}.gif"
         try:
-            extra = {} if factory is None else {"maze_factory": factory}
+            extra = {"max_bytes": GIF_MAX_BYTES}
+            if factory is not None:
+                extra["maze_factory"] = factory
             frames = int(animate_run(config, seed, out / name, **extra))
         except Exception as exc:  # an animation is a bonus: never fail the report over it
             problems.append(f"{method}: {type(exc).__name__}: {exc}")
@@ -191,6 +207,16 @@ def animations(df: pd.DataFrame, methods: list[str], out: Path,
 
 
 # --------------------------------------------------------------------------- the report
+def _figure_html(first: Path, alt: str, formats) -> str:
+    """A figure in index.html: the PNG (else the SVG) shown, every format linked."""
+    shown = next((f for f in ("png", "svg") if f in formats), None)
+    links = ", ".join(f"<a href=\"{html.escape(first.with_suffix('.' + f).name)}\">{f.upper()}</a>"
+                      for f in formats)
+    img = (f"<img src=\"{html.escape(first.with_suffix('.' + shown).name)}\" alt=\"{alt}\"><br>"
+           if shown else "")
+    return f"<p>{img}{alt}: {links}</p>"
+
+
 @dataclass
 class ReportResult:
     out: Path
@@ -211,16 +237,18 @@ details{margin-bottom:1em}"""
 
 
 def make_report(dataset: Path | str, out: Path | str, baseline: str | None = None,
-                animate: bool = True) -> ReportResult:
+                animate: bool = True, formats=("png",)) -> ReportResult:
     """Write the report of the sweep dataset ``dataset`` into the directory ``out``.
 
     :param baseline: the method of the paired comparisons (default: ``nf`` when present, else the
         paired comparisons are skipped).
     :param animate: make the animations when ``mazex.core.animate`` exists.
+    :param formats: figure formats (``png``, ``pdf``, ``svg``); every figure is written in each.
     :raises ExploreError: no dataset, ``out`` is a file, ``baseline`` not in the dataset.
     """
     out = Path(out)
     check_out_dir(out)
+    formats = figures.check_formats(formats)
     where, data = out.resolve(), Path(dataset).resolve()
     inside = where.relative_to(data).parts if where.is_relative_to(data) else None
     if inside is not None and not (inside and inside[0].startswith(("_", "."))):
@@ -255,11 +283,14 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     def per_size(stem: str, size: int) -> str:
         return f"{stem}.png" if len(sizes) == 1 else f"{stem}-size{size}.png"
 
+    def every_format(first: Path) -> list[Path]:
+        return [first.with_suffix(f".{fmt}") for fmt in formats]
+
     metric_pngs = []
     for size in sizes:
         metric_pngs.append(figures.metrics_figure(summary, methods, size, out / per_size("metrics", size),
-                                                  map_name))
-    files += metric_pngs
+                                                  map_name, formats))
+    files += [f for first in metric_pngs for f in every_format(first)]
 
     means = cell_means(df)
     comp = composite_index(means)
@@ -267,10 +298,12 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     files.append(out / "composite.csv")
     c_head, c_rows = composite_table(comp)
     write("composite.md", "# Composite index (higher is better)\n\n" + to_markdown(c_head, c_rows))
+    runs_per_cell = summary[summary["metric"] == METRICS[0]]
     comp_pngs = [figures.composite_figure(comp, methods, size, out / per_size("composite", size),
-                                          map_name)
+                                          map_name, formats,
+                                          runs_per_cell[runs_per_cell["size"] == size]["n"])
                  for size in sizes]
-    files += comp_pngs
+    files += [f for first in comp_pngs for f in every_format(first)]
 
     if baseline is None and "nf" in methods and len(methods) > 1:
         baseline = "nf"
@@ -304,12 +337,12 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
              + f"{result.failed} failed runs (left out of every statistic).</p>",
              "<h2>Metrics</h2><p>Mean with standard-deviation error bars; exploration time on a log "
              "axis. <a href=\"summary.csv\">summary.csv</a>, <a href=\"summary.md\">summary.md</a></p>"]
-    parts += [f"<p><img src=\"{p.name}\" alt=\"metrics\"></p>" for p in metric_pngs]
+    parts += [_figure_html(p, "metrics", formats) for p in metric_pngs]
     parts += ["<h2>Composite index</h2><p>Per (size, obstacle_prob, agents): min-max scaled means, "
               "ranked per metric with the best method getting n points; the score is the sum over "
               "time, rounds, cost, efficiency and communication (higher is better). "
-              "<a href=\"composite.csv\">composite.csv</a></p>"]
-    parts += [f"<p><img src=\"{p.name}\" alt=\"composite index\"></p>" for p in comp_pngs]
+              "<a href=\"composite.csv\">composite.csv</a>, <a href=\"composite.md\">composite.md</a></p>"]
+    parts += [_figure_html(p, "composite index", formats) for p in comp_pngs]
     parts += ["<details open><summary>table</summary>", to_html(c_head, c_rows), "</details>",
               "<h2>Paired comparisons</h2>", pair_html,
               "<h2>Per-cell statistics</h2><p>mean ± half-width of the 95% confidence interval.</p>",

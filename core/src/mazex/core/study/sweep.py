@@ -165,7 +165,7 @@ def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int) -> list[tuple
 
 def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers: int | None = None,
               scheduler: str | None = None, chunk: int = 0, registry: Registry | None = None,
-              progress: bool | None = None) -> SweepResult:
+              progress: bool | None = None, quiet: bool = False) -> SweepResult:
     """Run (or resume) a sweep into the dataset directory ``out``.
 
     :param executor: ``local`` (worker processes; ``workers=1`` runs in this process) or ``dask``.
@@ -174,8 +174,11 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     :param chunk: reps per chunk (0: automatic). Does not change any result.
     :param registry: plugins (default: the installed ones). Plugin classes registered at runtime
         are only seen by the in-process executor.
-    :param progress: show the progress bar (default: when stderr is a terminal).
+    :param progress: ``True``: the progress bar; ``False``: none; ``None`` (default): the bar on a
+        terminal, plain progress lines otherwise.
+    :param quiet: no notes on stderr (map notes).
     :raises ExploreError: bad input, before anything runs.
+    :raises SweepInterrupted: SIGINT or SIGTERM stopped it (finished chunks are kept).
     """
     check_not_bootstrapping()
     out = Path(out)
@@ -185,7 +188,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     registry = registry or default_registry()
     plan = resolve(spec, registry)
     runner = make_executor(executor, workers, scheduler, registry)
-    for note in (plan.map_spec.notes if plan.map_spec is not None else ()):
+    for note in (plan.map_spec.notes if plan.map_spec is not None and not quiet else ()):
         print(f"note: map {plan.map_spec.name}: {note}", file=sys.stderr)
     with Store(out, plan.base, plan.param_types, map_path=plan.map_path) as store:
         done = store.done()
