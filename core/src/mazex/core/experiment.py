@@ -20,7 +20,8 @@ MazeFactory = Callable[[int], tuple[np.ndarray, np.ndarray]]
 class ExperimentConfig:
     """Everything that is shared by the runs of one batch (all but the seed).
 
-    :param selector: goal selector name (or alias).
+    :param selector: goal selector name (or alias); default, as for ``explore run``: ``cu-lvp``
+        when installed, else ``nf``.
     :param partitioner: partitioner name.
     :param comm: communication model name.
     :param agents: number of agents.
@@ -33,7 +34,7 @@ class ExperimentConfig:
     :param maze: generator quirks.
     """
 
-    selector: str = "nf"
+    selector: str = field(default_factory=lambda: default_selector())
     partitioner: str = "voronoi"
     comm: str = "broadcast"
     agents: int = 4

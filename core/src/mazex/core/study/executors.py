@@ -241,10 +241,11 @@ class DaskExecutor:
         self.slots = 1
 
     def __enter__(self):
-        try:
-            from distributed import Client
-        except ImportError as exc:  # pragma: no cover
-            raise ExploreError("--executor dask needs the 'distributed' package") from exc
+        from mazex.core.extras import require
+
+        require("dask", "--executor dask")
+        from distributed import Client
+
         try:
             self.client = Client(self.address, timeout=self.timeout, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -291,6 +292,9 @@ def make_executor(kind: str = "local", workers: int | None = None, scheduler: st
             return InProcessExecutor(registry)
         return LocalExecutor(workers or None)
     if kind == "dask":
+        from mazex.core.extras import require
+
+        require("dask", "--executor dask")
         if not scheduler:
             raise ExploreError("--executor dask needs --scheduler ADDRESS (e.g. tcp://host:8786)")
         return DaskExecutor(scheduler)

@@ -28,7 +28,6 @@ import pandas as pd
 from mazex.core.engine import ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.experiment import ExperimentConfig
-from mazex.core.study import figures
 from mazex.core.study.plan import METRICS
 from mazex.core.study.stats import (cell_means, composite_index, method_order, ok_runs, paired,
                                     summarize, with_methods)
@@ -246,6 +245,11 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     :param formats: figure formats (``png``, ``pdf``, ``svg``); every figure is written in each.
     :raises ExploreError: no dataset, ``out`` is a file, ``baseline`` not in the dataset.
     """
+    from mazex.core.extras import require
+
+    require("plots", "explore report")
+    from mazex.core.study import figures
+
     out = Path(out)
     check_out_dir(out)
     formats = figures.check_formats(formats)

@@ -50,15 +50,30 @@ def _fmt_value(v) -> str:
     return str(v)
 
 
+def _selector_defaults(selector: str) -> dict:
+    """The installed selector's parameter defaults (``{}`` when it is not installed)."""
+    from mazex.core.plugins import default_registry
+
+    try:
+        entry = default_registry().get("selector", selector)
+    except ExploreError:
+        return {}
+    return {p.name: p.default for p in entry.cls.params_spec}
+
+
 def method_labels(df: pd.DataFrame, always_params: bool = False) -> pd.Series:
     """A method label per run: the selector, plus ``[k=v,...]`` for the parameters that differ
-    between that selector's variants in ``df`` (always, with ``always_params``)."""
+    between that selector's variants in ``df`` or from the selector's defaults (always, with
+    ``always_params``): a single ``--param lambda=0.3`` makes ``cu-lvp[lambda=0.3]``."""
     labels: dict[tuple[str, str], str] = {}
     for sel, group in df.groupby("selector", sort=False):
         combos = list(dict.fromkeys(group["params"]))
         dicts = [json.loads(c) for c in combos]
         keys = sorted({k for d in dicts for k in d})
-        varying = [k for k in keys if len({json.dumps(d.get(k)) for d in dicts}) > 1]
+        defaults = _selector_defaults(sel)
+        varying = [k for k in keys if len({json.dumps(d.get(k)) for d in dicts}) > 1
+                   or (k in defaults and any(json.dumps(d.get(k)) != json.dumps(defaults[k])
+                                             for d in dicts))]
         for c, d in zip(combos, dicts):
             if varying or (always_params and len(combos) > 1):
                 inner = ",".join(f"{k}={_fmt_value(d.get(k))}" for k in varying)

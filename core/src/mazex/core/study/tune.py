@@ -16,7 +16,6 @@ import pandas as pd
 
 from mazex.core.errors import ExploreError
 from mazex.core.plugins import Registry, default_registry
-from mazex.core.study import figures
 from mazex.core.study.plan import SweepSpec, resolve
 from mazex.core.study.report import to_markdown
 from mazex.core.study.stats import cell_means, copeland, with_methods
@@ -37,6 +36,8 @@ def copeland_of(df: pd.DataFrame, out: Path, title: str = "Copeland score",
                 variants=None) -> tuple[pd.DataFrame, pd.DataFrame, list[Path]]:
     """The Copeland table of the runs ``df`` (every variant a candidate), written to ``out``;
     ``variants`` (:class:`Variant` list) gives the candidates' order (the plot's too)."""
+    from mazex.core.study import figures
+
     df = with_methods(df, always_params=True)
     order = None
     if variants is not None:
@@ -63,6 +64,9 @@ def run_tune(spec: SweepSpec, out: Path | str, registry: Registry | None = None,
 
     :raises ExploreError: fewer than two candidates, or any bad input :func:`run_sweep` rejects.
     """
+    from mazex.core.extras import require
+
+    require("plots", "explore tune")  # before the sweep, not after it
     registry = registry or default_registry()
     spec = replace(spec, label_params=True)
     if not spec.params:
