@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 DISTS := kernels core cli $(sort $(wildcard plugins/*))
 PYPROJECTS := $(foreach d,$(DISTS),$(d)/pyproject.toml)
 
-.PHONY: run test install bench calibrate clean
+.PHONY: run test install bench calibrate figures clean
 
 install: $(STAMP)
 
@@ -27,6 +27,9 @@ test: $(STAMP)
 
 calibrate: $(STAMP)
 	$(PY) benchmarks/calibrate.py
+
+figures: $(STAMP)
+	$(PY) benchmarks/figures.py
 
 bench: $(STAMP)
 	$(PY) benchmarks/kernels.py

@@ -38,8 +38,8 @@ MIN_CELL_PX = 3
 TARGET_PX = 600
 MIN_WIDTH = 360
 
-TRUTH_FREE = (176, 176, 176)   # unknown free: mid grey
-TRUTH_WALL = (112, 112, 112)   # unknown wall: dark grey
+TRUTH_FREE = (168, 168, 168)   # unknown free: mid grey
+TRUTH_WALL = (108, 108, 108)   # unknown wall: dark grey
 KNOWN_FREE = (255, 255, 255)
 KNOWN_WALL = (28, 28, 34)
 BACKGROUND = (250, 250, 250)
