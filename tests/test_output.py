@@ -245,3 +245,18 @@ def test_legend_swatches_are_the_agents_region_tints(tmp_path):
     colours = {tuple(c) for c in legend}
     for col in agent_colours(3):
         assert tinted(KNOWN_FREE, col, REGION_ALPHA) in colours and tuple(col) in colours
+
+
+def test_run_help_defines_the_readme_metrics():
+    import re
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme.split("## Metrics", 1)[1].split("\n## ", 1)[0]
+    names = re.findall(r"^\| `([a-z_0-9]+)`", section, flags=re.M)
+    assert {"exploration_time", "compute_seconds", "exploration_efficiency", "overlap",
+            "distance_balance"} <= set(names)
+    text = invoke("run", "-h").stdout
+    for name in names:
+        if name not in ("agent_distance", "completed"):
+            assert name in text, name
+    assert "31x31" in text  # --size 30 is a 31x31 grid

@@ -186,7 +186,24 @@ def summary(row: dict) -> str:
     return "\n".join(lines)
 
 
-@app.command()
+METRICS_HELP = """Metrics (README "Metrics"; lower is better unless marked):
+
+\b
+  rounds                  rounds until the run ended
+  exploration_cost        moves of all agents together
+  exploration_efficiency  known cells per move (higher is better)
+  map_quality             correctly known share of the cells, 0-1 (higher is better)
+  comm_cost_bits          bits exchanged: 2*rows*cols per ordered pair in range
+  exploration_time        seconds: mean agent-step time x rounds (the paper's)
+  compute_seconds         seconds: the run's whole computation
+  coverage                known share at the end (higher is better)
+  rounds_to_90/_99        first round at 90%/99% coverage
+  distance_balance        fewest / most moves of an agent (higher is better)
+  overlap                 sum of per-agent known cells / known cells - 1
+"""
+
+
+@app.command(epilog=METRICS_HELP)
 def run(
     selector: Annotated[Optional[str], typer.Option(help="goal selector (default: cu-lvp, or nf without it)",
                                                     callback=_plugin_name("selector"))] = None,
