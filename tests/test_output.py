@@ -260,3 +260,14 @@ def test_run_help_defines_the_readme_metrics():
         if name not in ("agent_distance", "completed"):
             assert name in text, name
     assert "31x31" in text  # --size 30 is a 31x31 grid
+
+
+def test_ctrl_c_in_a_run_is_one_line_and_exit_130(monkeypatch):
+    import mazex.cli.app as cli
+
+    def interrupted(*a, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "run_batch", interrupted)
+    r = invoke("run", "--size", "9", "--selector", "nf")
+    assert r.exit_code == 130 and r.stderr.strip().splitlines()[-1] == "error: interrupted"
