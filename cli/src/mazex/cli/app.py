@@ -34,13 +34,11 @@ class OneLineErrors(TyperGroup):
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         try:
-            return super().main(args=args, prog_name=prog_name, complete_var=complete_var,
-                                standalone_mode=False, **extra)
+            rv = super().main(args=args, prog_name=prog_name, complete_var=complete_var,
+                              standalone_mode=False, **extra)
         except typer.Exit as exc:
             sys.exit(exc.exit_code)
-        except typer.Abort as exc:  # Ctrl-C outside a sweep (click turns it into Abort)
-            if isinstance(exc.__cause__, KeyboardInterrupt):
-                _fail("interrupted", 130)
+        except typer.Abort:
             _fail("aborted", 1)
         except typer.TyperException as exc:  # usage errors, bad option values
             message = exc.format_message() if hasattr(exc, "format_message") else str(exc)
@@ -49,6 +47,11 @@ class OneLineErrors(TyperGroup):
             _fail(str(exc), 1)
         except ExploreError as exc:  # bad input: 2; an interrupted sweep: 128 + the signal
             _fail(str(exc), getattr(exc, "exit_code", 2))
+        if rv == 130:  # typer turns Ctrl-C into exit code 130, returned (not raised) here
+            _fail("interrupted", 130)
+        if isinstance(rv, int) and rv:
+            sys.exit(rv)
+        return rv
 
 
 app = typer.Typer(cls=OneLineErrors, add_completion=False,
