@@ -339,7 +339,11 @@ def page(df: pd.DataFrame, study: Path, tune: Path | None, figdir: Path, out: Pa
         "2-core machine, so the time claims and every ranking that includes time carry that "
         "machine's noise.",
         "",
-        "Verdicts: " + ", ".join(f"{k} {v}" for k, v in counts.items()) + ".",
+        "Verdicts: " + ", ".join(f"{k} {v}" for k, v in counts.items()) + ". Where the study "
+        "does not bear the paper out:",
+        "",
+        *[f"- **{c.verdict}**: {c.claim}. Measured: {c.found}."
+          for c in checks + comp_checks + [lam] if c.verdict in ("differs", "partly")],
         "",
         "## Which exploration time",
         "",
