@@ -136,8 +136,13 @@ def run(
              "as --no-fused, their numpy select per agent)")] = True,
 ) -> None:
     """Run one exploration and print its metrics."""
+    from mazex.core.limits import SEED_MAX, check_seed
+
     if batch < 1:
         raise ExploreError(f"batch must be at least 1, got {batch}")
+    check_seed(seed)
+    if seed + batch - 1 > SEED_MAX:
+        raise ExploreError(f"--seed + --batch - 1 must be at most {SEED_MAX}, got {seed + batch - 1}")
     if batch > 1 and not profile:
         raise ExploreError("--batch is for --profile (use `explore sweep` for many runs)")
     if batch > 1 and animate is not None:

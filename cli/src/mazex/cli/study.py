@@ -55,8 +55,9 @@ def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, 
     work, and ``--size`` is not used."""
     from mazex.core.study.plan import SweepSpec
 
-    if reps < 1:
-        raise ExploreError(f"reps must be at least 1, got {reps}")
+    from mazex.core.limits import REPS_MAX, check_range
+
+    check_range("reps", reps, 1, REPS_MAX)
     if map_path is not None:
         from mazex.core.maps import load_map
 

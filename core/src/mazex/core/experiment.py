@@ -9,6 +9,7 @@ import numpy as np
 
 from mazex.core.engine import Engine, ModelOptions
 from mazex.core.errors import ExploreError
+from mazex.core.limits import INT32_MAX, check_memory, check_seeds
 from mazex.core.maze import MazeOptions, grid_shape, make_run
 from mazex.core.metrics import run_metrics
 from mazex.core.plugins import Registry, default_registry
@@ -64,12 +65,12 @@ def validate(config: ExperimentConfig, registry: Registry | None = None, custom_
         raise ExploreError(f"obstacle probability must be in [0, 1], got {config.obstacle_prob}")
     if config.agents < 1:
         raise ExploreError(f"agents must be at least 1, got {config.agents}")
-    if config.options.view_range < 1:
-        raise ExploreError(f"view range must be at least 1, got {config.options.view_range}")
-    if config.options.revisit_limit is not None and config.options.revisit_limit < 0:
-        raise ExploreError("revisit limit must be at least 0")
-    if config.options.round_cap is not None and config.options.round_cap < 1:
-        raise ExploreError("round cap must be at least 1")
+    if not 1 <= config.options.view_range <= INT32_MAX:
+        raise ExploreError(f"view range must be in [1, {INT32_MAX}], got {config.options.view_range}")
+    if config.options.revisit_limit is not None and not 0 <= config.options.revisit_limit <= INT32_MAX:
+        raise ExploreError(f"revisit limit must be in [0, {INT32_MAX}], got {config.options.revisit_limit}")
+    if config.options.round_cap is not None and not 1 <= config.options.round_cap <= INT32_MAX:
+        raise ExploreError(f"round cap must be in [1, {INT32_MAX}], got {config.options.round_cap}")
     if not custom_maze:
         rows, cols = grid_shape(config.size)
         interior = (rows - 2) * (cols - 2)
@@ -77,6 +78,7 @@ def validate(config: ExperimentConfig, registry: Registry | None = None, custom_
             raise ExploreError(
                 f"{config.agents} agents cannot fit in a {rows}x{cols} maze ({interior} interior cells)"
             )
+        check_memory(rows, cols, config.agents)
     selector = registry.create("selector", config.selector, config.selector_params)
     partitioner = registry.create("partitioner", config.partitioner, config.partitioner_params)
     comm = registry.create("comm", config.comm, config.comm_params)
@@ -115,6 +117,7 @@ def load_kernels(config: ExperimentConfig, seed: int, registry: Registry | None 
     """
     import time
 
+    check_seeds([seed])
     registry = registry or default_registry()
     plugins = validate(config, registry, custom_maze=maze_factory is not None)
     shape = grid_shape(config.size) if maze_factory is None else \
@@ -145,15 +148,19 @@ def run_batch(config: ExperimentConfig, seeds: Sequence[int], registry: Registry
     :param engine_hook: called with the engine before it runs (for tests and animations).
     :param on_step: passed to :meth:`Engine.run` (called after every agent step).
     :param on_round: passed to :meth:`Engine.run` (called after the start and every round).
+    :raises ExploreError: a seed outside ``[0, 2**63 - 1]``, a bad configuration, or a batch whose
+        estimated memory exceeds the limit (:mod:`mazex.core.limits`), before anything is allocated.
 
     The kernels the batch needs are compiled or loaded first (:func:`load_kernels`), outside
     the runs' timing.
     """
     registry = registry or default_registry()
-    seeds = [int(s) for s in seeds]
+    seeds = check_seeds(seeds)
+    validate(config, registry, custom_maze=maze_factory is not None)
     if not seeds:
-        validate(config, registry, custom_maze=maze_factory is not None)
         return []
+    shape = grid_shape(config.size) if maze_factory is None else np.shape(maze_factory(seeds[0])[0])
+    check_memory(shape[0], shape[1], config.agents, len(seeds))
     load_kernels(config, seeds[0], registry, maze_factory, on_step is not None, on_round is not None)
     return _run(config, seeds, registry, maze_factory, profile, engine_hook, on_step, on_round)
 

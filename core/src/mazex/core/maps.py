@@ -27,7 +27,9 @@ A map whose outer ring is not all blocked is padded with a ring of walls, so the
 the file; ``MapSpec.padded`` says whether that happened.
 
 Every problem is an :class:`~mazex.core.errors.ExploreError` with one line
-``map FILE: problem``.
+``map FILE: problem``. Reading is bounded: a file over ``MAP_BYTES_MAX`` (64 MiB) and a grid,
+declared or read, over ``MAP_SIDE_MAX`` (20,000) a side or ``MAP_CELLS_MAX`` (4,000,000) cells is
+refused before it is decoded (:mod:`mazex.core.limits`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from mazex.core.errors import ExploreError
+from mazex.core.limits import MAP_BYTES_MAX, MAP_CELLS_MAX, MAP_SIDE_MAX
 
 FREE, WALL = 0, 1
 
@@ -103,19 +106,28 @@ def _read_text(path: Path) -> str:
         raise _Bad("is not a text file (not UTF-8)") from None
 
 
+def _check_dims(rows: int, cols: int, what: str = "the map") -> None:
+    """Refuse a grid larger than the stated limits before anything that size is allocated."""
+    if rows > MAP_SIDE_MAX or cols > MAP_SIDE_MAX or rows * cols > MAP_CELLS_MAX:
+        raise _Bad(f"{what} is {rows}x{cols}, larger than the limit ({MAP_SIDE_MAX} a side and "
+                   f"{MAP_CELLS_MAX:,} cells)")
+
+
 def _char_rows(lines: list[str], first_line: int, legal: dict[str, int], what: str) -> np.ndarray:
     width = len(lines[0])
-    grid = np.empty((len(lines), width), dtype=np.int8)
     for i, line in enumerate(lines):
-        lineno = first_line + i
         if len(line) != width:
-            raise _Bad(f"ragged rows: line {lineno} has {len(line)} characters, expected {width}")
-        for j, ch in enumerate(line):
-            value = legal.get(ch)
-            if value is None:
-                raise _Bad(f"unknown character {ch!r} at line {lineno}, column {j + 1} "
-                           f"(expected {what})")
-            grid[i, j] = value
+            raise _Bad(f"ragged rows: line {first_line + i} has {len(line)} characters, expected {width}")
+    _check_dims(len(lines), width)
+    codes = np.frombuffer("".join(lines).encode("utf-32-le"), dtype=np.uint32).reshape(len(lines), width)
+    grid = np.full(codes.shape, -1, dtype=np.int8)
+    for ch, value in legal.items():
+        grid[codes == ord(ch)] = value
+    bad = np.argwhere(grid < 0)
+    if len(bad):
+        i, j = (int(v) for v in bad[0])
+        raise _Bad(f"unknown character {lines[i][j]!r} at line {first_line + i}, column {j + 1} "
+                   f"(expected {what})")
     return grid
 
 
@@ -138,6 +150,7 @@ def _read_movingai(path: Path) -> tuple[np.ndarray, dict]:
                    f"{header['height']!r} and {header['width']!r}") from None
     if height < 1 or width < 1:
         raise _Bad(f"wrong header: height and width must be at least 1, got {height}x{width}")
+    _check_dims(height, width, "the header's map")
     body = [line.rstrip() for line in lines[4:]]
     while body and not body[-1]:
         body.pop()
@@ -172,11 +185,20 @@ def _open_image(path: Path, label: str):
 
     if not path.is_file():
         raise _Bad(f"{label} {path} not found")
+    if path.stat().st_size > MAP_BYTES_MAX:
+        raise _Bad(f"{label} {path.name} is larger than the limit ({MAP_BYTES_MAX:,} bytes)")
     try:
-        img = Image.open(path)
+        img = Image.open(path)  # reads the header only
+        cols, rows = img.size
+        _check_dims(rows, cols, f"{label} {path.name}")
         img.load()
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+    except _Bad:
+        raise
+    except (UnidentifiedImageError, Image.DecompressionBombError) as exc:
         raise _Bad(f"cannot read {label} {path.name}: {' '.join(str(exc).split())}") from None
+    except Exception as exc:  # a malformed file can make the decoder raise almost anything
+        raise _Bad(f"cannot read {label} {path.name}: {type(exc).__name__}: "
+                   f"{' '.join(str(exc).split())}") from None
     return img
 
 
@@ -287,6 +309,8 @@ def load_map(path: str | Path) -> MapSpec:
                        f"(expected .map, .yaml, .txt or .png)")
         if not p.is_file():
             raise _Bad("no such file")
+        if p.stat().st_size > MAP_BYTES_MAX:
+            raise _Bad(f"is {p.stat().st_size:,} bytes, larger than the limit ({MAP_BYTES_MAX:,})")
         grid, extra = _READERS[fmt](p)
         padded = not _walled(grid)
         if padded:
@@ -297,6 +321,9 @@ def load_map(path: str | Path) -> MapSpec:
         raise ExploreError(f"map {label}: {exc}") from None
     except OSError as exc:
         raise ExploreError(f"map {label}: cannot read it ({exc.strerror or exc})") from None
+    except Exception as exc:  # a parser's own error on a malformed file: still one line
+        raise ExploreError(f"map {label}: cannot be read ({type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())[:200]})") from None
     return MapSpec(grid=np.ascontiguousarray(grid, dtype=np.int8), name=p.name, path=label,
                    format=fmt, padded=padded, resolution=extra.get("resolution"),
                    origin=extra.get("origin"), notes=tuple(extra.get("notes", ())))

@@ -19,6 +19,7 @@ from typing import Iterable, Iterator
 
 from mazex.core.errors import ExploreError, PluginError
 from mazex.core.experiment import ExperimentConfig, run_batch
+from mazex.core.limits import WORKERS_MAX, check_range
 from mazex.core.plugins import Registry
 
 
@@ -252,8 +253,8 @@ def make_executor(kind: str = "local", workers: int | None = None, scheduler: st
     if kind == "local":
         if scheduler:
             raise ExploreError("--scheduler is only for --executor dask")
-        if workers is not None and workers < 0:
-            raise ExploreError(f"workers must be at least 0, got {workers}")
+        if workers is not None:
+            check_range("workers", workers, 0, WORKERS_MAX)
         if workers == 1:
             return InProcessExecutor(registry)
         return LocalExecutor(workers or None)

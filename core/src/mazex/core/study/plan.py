@@ -27,6 +27,7 @@ import numpy as np
 from mazex.core.engine import ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.experiment import ExperimentConfig, validate
+from mazex.core.limits import REPS_MAX, check_range, check_seed
 from mazex.core.plugins import Registry, default_registry
 
 #: The paper's methods in the order of its figures (SPEC section 8).
@@ -218,10 +219,8 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
     if map_spec is None:
         _require("--size", spec.sizes)
     _require("--obstacle-prob", spec.obstacle_probs)
-    if spec.reps < 1:
-        raise ExploreError(f"reps must be at least 1, got {spec.reps}")
-    if spec.seed < 0:
-        raise ExploreError(f"seed must be at least 0, got {spec.seed}")
+    check_range("reps", spec.reps, 1, REPS_MAX)
+    check_seed(spec.seed)
     for p in spec.obstacle_probs:
         if not (0.0 <= p <= 1.0) or math.isnan(p):
             raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")

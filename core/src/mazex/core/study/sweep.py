@@ -13,6 +13,7 @@ from typing import Any
 import pandas as pd
 
 from mazex.core.errors import ExploreError
+from mazex.core.limits import CHUNK_MAX, check_range
 from mazex.core.maze import grid_shape
 from mazex.core.plugins import Registry, default_registry
 from mazex.core.study.executors import ChunkTask, Outcome, make_executor
@@ -104,8 +105,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     """
     out = Path(out)
     check_out_dir(out)
-    if chunk < 0:
-        raise ExploreError(f"chunk must be at least 0, got {chunk}")
+    check_range("chunk", chunk, 0, CHUNK_MAX)
     registry = registry or default_registry()
     plan = resolve(spec, registry)
     runner = make_executor(executor, workers, scheduler, registry)
