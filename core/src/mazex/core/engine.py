@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mazex.core import checks
 from mazex.core import regions as reg_mod
 from mazex.core.api import (
     _shift,
@@ -116,11 +117,9 @@ class Engine:
         central = np.full((B, H, W), UNKNOWN, dtype=np.int8)
         central[:, ~self.interior] = WALL
         owner = self._call(self.partitioner.initial, self.interior, starts.copy())
-        owner = np.asarray(owner, dtype=np.int16)
-        region = np.ascontiguousarray(self._call(self.partitioner.initial_regions, owner, A), dtype=bool)
-        if region.shape != (B, A, H, W):
-            raise PluginError(f"partitioner '{self.partitioner.name}' returned regions of shape "
-                              f"{region.shape}, expected {(B, A, H, W)}")
+        owner = checks.owners(self.partitioner, owner, B, (H, W), A)
+        region = self._call(self.partitioner.initial_regions, owner, A)
+        region = checks.regions(self.partitioner, region, B, A, (H, W))
         self.s = State(
             truth=truth, known=known, central=central, pos=starts.copy(), goal=starts.copy(),
             region=region, owner=owner,
@@ -220,8 +219,8 @@ class Engine:
         s.central[take] = np.where(k[take] == AGENT, FREE, k[take])
 
     def _exchange(self, active: np.ndarray) -> None:
-        bits = self._call(self.comm.exchange, self.s.known, self.s.pos, active)
-        self.s.comm_bits += np.where(active, np.asarray(bits, dtype=np.int64), 0)
+        bits = checks.bits(self.comm, self._call(self.comm.exchange, self.s.known, self.s.pos, active), self.B)
+        self.s.comm_bits += np.where(active, bits, 0)
 
     def _dist_from(self, i: int, rows: np.ndarray) -> np.ndarray:
         """BFS from agent ``i`` on its known map for the runs in ``rows`` (others all -1)."""
@@ -244,8 +243,8 @@ class Engine:
         for i in range(self.A):
             sense(s.known, s.truth, s.pos, i, self.R, s.active)
         t = self._tick("sensing", t)
-        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
-        self._call(self.partitioner.merge, s.region, inr, s.active)
+        inr = checks.in_range(self.comm, self._call(self.comm.in_range, s.pos), self.B, self.A)
+        checks.merged(self.partitioner, self._call(self.partitioner.merge, s.region, inr, s.active))
         t = self._tick("regions", t)
         self._exchange(s.active)
         for i in range(self.A):
@@ -277,11 +276,8 @@ class Engine:
                 blocked = np.zeros((self.B, self.H, self.W), dtype=bool)
             ctx = MoveContext(agent=i, need=act.copy(), known=s.known[:, i], region=s.region[:, i],
                               pos=s.pos, blocked=blocked, view_range=self.R, kernels=self.kernels)
-            nxt = np.asarray(self._call(self.selector.next_cells, ctx), dtype=np.int32)
-            step = np.abs(nxt - here).sum(axis=1)
-            bad = act & (step > 1)
-            if bad.any():
-                raise PluginError(f"selector '{self.selector.name}' moved an agent by more than one cell")
+            nxt = checks.next_cells(self.selector, self._call(self.selector.next_cells, ctx), here, act,
+                                    (self.H, self.W))
             nxt = np.where(act[:, None], nxt, here)
             t = self._tick("selection", t)
         wants_move = act & np.any(nxt != here, axis=1)
@@ -410,7 +406,7 @@ class Engine:
         """The goal update of a built-in selector in one kernel launch (see :class:`ModelOptions`)."""
         s = self.s
         t = time.perf_counter()
-        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
+        inr = checks.in_range(self.comm, self._call(self.comm.in_range, s.pos), self.B, self.A)
         start_quirk = initial and self.options.start_reselect
         self._fused(s.known, s.central, s.region, self.target, s.pos, s.goal, inr, active,
                     self._set_ranks() if self._fused_set_order else None,
@@ -425,7 +421,7 @@ class Engine:
             return
         s = self.s
         B, A = self.B, self.A
-        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
+        inr = checks.in_range(self.comm, self._call(self.comm.in_range, s.pos), self.B, self.A)
         served = np.zeros((B, A), dtype=bool)
         distinct = bool(self.selector.distinct_goals)
         start_quirk = initial and self.options.start_reselect
@@ -513,12 +509,7 @@ class Engine:
         ctx = GoalContext(agent=k, need=np.ones(n, dtype=bool), known=known, region=region,
                           pos=s.pos[runs], group=mult[runs], dist=dist, candidates=cand,
                           view_range=self.R, kernels=self.kernels, runs=runs)
-        goals = np.asarray(self._call(self.selector.select, ctx), dtype=np.int32)
-        if goals.shape != (n, 2):
-            raise PluginError(f"selector '{self.selector.name}' returned goals of shape {goals.shape}, "
-                              f"expected {(n, 2)}")
-        if ((goals < 0).any(axis=1) | (goals[:, 0] >= self.H) | (goals[:, 1] >= self.W)).any():
-            raise PluginError(f"selector '{self.selector.name}' returned a goal outside the grid")
+        goals = checks.goals(self.selector, self._call(self.selector.select, ctx), n, known)
         s.goal[runs, k] = goals
         self._tick("selection", t)
 
@@ -526,8 +517,8 @@ class Engine:
         s = self.s
         act = s.active.copy()
         t = time.perf_counter()
-        inr = np.asarray(self._call(self.comm.in_range, s.pos), dtype=bool)
-        self._call(self.partitioner.merge, s.region, inr, act)
+        inr = checks.in_range(self.comm, self._call(self.comm.in_range, s.pos), self.B, self.A)
+        checks.merged(self.partitioner, self._call(self.partitioner.merge, s.region, inr, act))
         counts = self._reassign(act)
         t = self._tick("regions", t)
         if self.selector.mode == "goal":
