@@ -264,11 +264,17 @@ class GoalSelector(Plugin):
 
     def select(self, ctx: GoalContext) -> np.ndarray:
         """Return ``(B, 2)`` goal cells for the rows where ``ctx.need``; the agent's own cell means
-        "no goal" (it waits)."""
+        "no goal" (it waits).
+
+        The engine checks the answer (:mod:`mazex.core.checks`): an integer array (not float, not
+        bool) of exactly that shape, every cell inside the grid and none on a wall of
+        ``ctx.known``; anything else ends the run with :class:`~mazex.core.errors.PluginError`."""
         raise NotImplementedError
 
     def next_cells(self, ctx: MoveContext) -> np.ndarray:
-        """Move selectors: return ``(B, 2)`` next cells (a 4-neighbour or the agent's own cell)."""
+        """Move selectors: return ``(B, 2)`` next cells (a 4-neighbour or the agent's own cell):
+        integers inside the grid, at most one step away in the rows of ``ctx.need``, else
+        :class:`~mazex.core.errors.PluginError`."""
         raise NotImplementedError
 
 
@@ -282,12 +288,14 @@ class Partitioner(Plugin):
 
         :param interior: ``(H, W)`` bool, cells inside the border ring.
         :param starts: ``(B, A, 2)`` start cells.
-        :returns: owner labels, also the fallback labels of region reassignment.
+        :returns: owner labels, also the fallback labels of region reassignment: integers in
+            ``[-1, A-1]`` of exactly that shape (else :class:`~mazex.core.errors.PluginError`).
         """
         raise NotImplementedError
 
     def initial_regions(self, owner: np.ndarray, agents: int) -> np.ndarray:
-        """``(B, A, H, W)`` bool first regions; by default agent ``a`` holds ``owner == a``."""
+        """``(B, A, H, W)`` bool (or 0/1 integer) first regions; by default agent ``a`` holds
+        ``owner == a``. Another shape or dtype is a :class:`~mazex.core.errors.PluginError`."""
         return owner[:, None] == np.arange(agents, dtype=owner.dtype)[None, :, None, None]
 
     def fused_spec(self) -> dict | None:
@@ -302,6 +310,7 @@ class Partitioner(Plugin):
         :param region: ``(B, A, H, W)`` bool regions, updated in place.
         :param in_range: ``(B, A, A)`` bool, which agents can talk.
         :param active: ``(B,)`` bool, runs still going.
+        :returns: ``None`` (anything else is a :class:`~mazex.core.errors.PluginError`).
         """
 
 
@@ -315,7 +324,8 @@ class CommModel(Plugin):
         self.rows, self.cols = rows, cols
 
     def in_range(self, pos: np.ndarray) -> np.ndarray:
-        """``(B, A, A)`` bool: agents ``a`` and ``b`` can communicate (the diagonal is True)."""
+        """``(B, A, A)`` bool (or 0/1 integer): agents ``a`` and ``b`` can communicate; the
+        diagonal must be True. Another shape or dtype is a :class:`~mazex.core.errors.PluginError`."""
         raise NotImplementedError
 
     def fused_spec(self) -> dict | None:
@@ -325,7 +335,9 @@ class CommModel(Plugin):
         return None
 
     def exchange(self, known: np.ndarray, pos: np.ndarray, active: np.ndarray) -> np.ndarray:
-        """Exchange maps in place on ``known`` ``(B, A, H, W)``; return ``(B,)`` bits spent."""
+        """Exchange maps in place on ``known`` ``(B, A, H, W)``; return ``(B,)`` bits spent: one
+        non-negative integer per run (a scalar is not broadcast; floats, a wrong shape or negative
+        values are a :class:`~mazex.core.errors.PluginError`)."""
         raise NotImplementedError
 
 
