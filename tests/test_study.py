@@ -391,7 +391,7 @@ def test_copeland_by_hand():
     (["sweep", "--selector", " , "], "--selector needs at least one value"),
     (["sweep", "--agents", ""], "--agents needs at least one value"),
     (["sweep", "--agents", "1,x"], "--agents"),
-    (["sweep", "--reps", "0"], "reps must be at least 1"),
+    (["sweep", "--reps", "0"], "reps must be in [1, 1000000]"),
     (["sweep", "--obstacle-prob", "1.5"], "obstacle probability"),
     (["sweep", "--selector", "nf", "--param", "lambda=0.3"], "takes parameter 'lambda'"),
     (["sweep", "--executor", "dask"], "--scheduler"),

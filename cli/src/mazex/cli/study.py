@@ -91,6 +91,9 @@ ExecutorOpt = Annotated[str, typer.Option(help="local (worker processes) or dask
 SchedulerOpt = Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")]
 WorkersOpt = Annotated[int, typer.Option(help="local worker processes (0: one per core; 1: in this process)")]
 ChunkOpt = Annotated[int, typer.Option(help="reps per chunk (0: automatic); results do not depend on it")]
+TimeoutOpt = Annotated[Optional[float], typer.Option(
+    help="seconds a run may take before it is stopped and recorded as failed (default: 60 + "
+         "0.002 x agents x round cap; 0: no limit)")]
 MapOpt = Annotated[Optional[str], typer.Option(
     "--map", help="run every cell on this map file (.map, .yaml, .txt, .png) with random starts "
                   "per seed; --size is not used, --obstacle-prob takes at most one value")]
@@ -121,6 +124,7 @@ def sweep(
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
+    run_timeout: TimeoutOpt = None,
 ) -> None:
     """Run every selector x agents x size x obstacle_prob x rep into a Parquet dataset (resumable)."""
     from mazex.core.study.sweep import run_sweep
@@ -129,7 +133,7 @@ def sweep(
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
                  map_path)
     _report_failures(run_sweep(spec, out, executor=executor, workers=workers, scheduler=scheduler,
-                               chunk=chunk))
+                               chunk=chunk, run_timeout=run_timeout))
 
 
 @app.command()
@@ -166,6 +170,7 @@ def tune(
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
+    run_timeout: TimeoutOpt = None,
 ) -> None:
     """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/)."""
     from mazex.core.study.tune import run_tune
@@ -175,7 +180,8 @@ def tune(
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
                  map_path)
-    result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk)
+    result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk,
+                      run_timeout=run_timeout)
     best = result.table.iloc[0]
     typer.echo(f"copeland: best {best['selector']} (score {best['score']}) -> "
                f"{out / '_tune' / 'copeland.csv'}")

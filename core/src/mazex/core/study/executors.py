@@ -21,6 +21,7 @@ from mazex.core.errors import ExploreError, PluginError
 from mazex.core.experiment import ExperimentConfig, run_batch
 from mazex.core.limits import WORKERS_MAX, check_range
 from mazex.core.plugins import Registry
+from mazex.core.study.timeouts import RunTimeout, time_limit, timeout_text
 
 
 class SweepError(PluginError):
@@ -43,6 +44,7 @@ class ChunkTask:
     seeds: tuple[int, ...]
     map_path: str | None = None
     map_digest: str | None = None
+    timeout: float | None = None  # seconds a run may take (see mazex.core.study.timeouts)
 
     @property
     def start(self) -> int:
@@ -76,12 +78,15 @@ def _chunk_map(task: ChunkTask):
 
 
 def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome]:
-    """Run a chunk as one batch. If the batch raises :class:`PluginError`, run its seeds one by
-    one so that only the failing runs are recorded as failed (with the error text)."""
+    """Run a chunk as one batch. If the batch raises :class:`PluginError` or goes past
+    ``task.timeout``, run its seeds one by one, each under the limit, so that only the failing
+    runs are recorded as failed (with the error text, or ``timed out after N s``); the others
+    are the same runs as in the batch (results never depend on the batch)."""
     factory, map_name = _chunk_map(task)
 
     def batch(seeds: list[int]) -> list[dict]:
-        rows = run_batch(task.config, seeds, registry=registry, maze_factory=factory)
+        with time_limit(task.timeout):
+            rows = run_batch(task.config, seeds, registry=registry, maze_factory=factory)
         if map_name is not None:
             for row in rows:
                 row["map"] = map_name
@@ -90,7 +95,7 @@ def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome
     try:
         rows = batch(list(task.seeds))
         return [(r, s, row, None) for r, s, row in zip(task.reps, task.seeds, rows)]
-    except PluginError:
+    except (PluginError, RunTimeout):
         pass  # isolate the failing runs below
     out: list[Outcome] = []
     for r, s in zip(task.reps, task.seeds):
@@ -98,6 +103,8 @@ def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome
             out.append((r, s, batch([s])[0], None))
         except PluginError as exc:
             out.append((r, s, None, _one_line(exc)))
+        except RunTimeout:
+            out.append((r, s, None, timeout_text(task.timeout)))
     return out
 
 
@@ -144,19 +151,30 @@ def available_cores() -> int:
 
 
 class LocalExecutor:
-    """A pool of ``workers`` spawned processes (default: one per core)."""
+    """A pool of ``workers`` spawned processes (default: one per core).
+
+    A worker that dies (killed, out of memory) breaks the pool: a new pool is started and every
+    chunk that had not come back is run again, so nothing is lost or duplicated. A chunk that was
+    unfinished at ``MAX_ATTEMPTS`` such deaths is recorded as failed (``worker process died``).
+    """
+
+    MAX_ATTEMPTS = 3
 
     def __init__(self, workers: int | None = None):
         self.slots = workers or available_cores()
         self._pool = None
+        self.restarts = 0
 
-    def __enter__(self):
+    def _start(self):
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         self._pool = ProcessPoolExecutor(max_workers=self.slots,
                                          mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_worker_init, initargs=(os.getpid(),))
+
+    def __enter__(self):
+        self._start()
         return self
 
     def __exit__(self, exc_type, *exc):
@@ -165,23 +183,63 @@ class LocalExecutor:
             self._pool = None
 
     def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
+        from collections import Counter
+
+        pending, attempts = list(tasks), Counter()
+        while pending:
+            unfinished = yield from self._run_pool(pending)
+            if not unfinished:
+                return
+            self.restarts += 1
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._start()
+            pending = []
+            for task in unfinished:
+                attempts[id(task)] += 1
+                if attempts[id(task)] >= self.MAX_ATTEMPTS:
+                    yield task, _died(task, attempts[id(task)])
+                else:
+                    pending.append(task)
+
+    def _run_pool(self, tasks: list[ChunkTask]):
+        """Yield the chunks of ``tasks`` as they finish; return those left unfinished when a
+        worker died (an empty list when all finished)."""
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
         futures = {self._pool.submit(run_chunk, t): t for t in tasks}
+        finished = set()
         for fut in as_completed(futures):
             task = futures[fut]
             try:
-                yield task, fut.result()
-            except BrokenProcessPool as exc:
-                raise SweepError(f"a worker process died ({_one_line(exc)}); finished chunks are "
-                                 "kept, run the same command again to resume") from exc
+                outcomes = fut.result()
+            except BrokenProcessPool:
+                break
             except ExploreError:
                 raise
             except Exception as exc:
                 raise SweepError(f"chunk of {task.config.selector}, {task.config.agents} agents, "
                                  f"reps {task.start}-{task.stop - 1} raised "
                                  f"{type(exc).__name__}: {_one_line(exc)}") from exc
+            finished.add(fut)
+            yield task, outcomes
+        else:
+            return []
+        # the pool broke: keep what came back before it did, hand back the rest
+        unfinished = []
+        for fut, task in futures.items():
+            if fut in finished:
+                continue
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                yield task, fut.result()
+            else:
+                unfinished.append(task)
+        return unfinished
+
+
+def _died(task: ChunkTask, times: int) -> list[Outcome]:
+    text = f"worker process died while running this chunk ({times} times)"
+    return [(r, s, None, text) for r, s in zip(task.reps, task.seeds)]
 
 
 # --------------------------------------------------------------------------- dask

@@ -8,6 +8,8 @@ Layout of ``DIR``:
   the map's name and grid digest under ``base`` and its absolute path as ``map_path``, the
   parameter columns); ``_``-prefixed names are ignored by pyarrow.
 - ``.lock``: held (``flock``) by the sweep writing the directory; ``.tmp-*``: a file being written.
+- ``.damaged-part-*``: a chunk file found truncated or corrupted when a sweep opened the
+  directory, set aside (with a warning); its runs are run again.
 
 A chunk file is written under a ``.tmp-`` name, flushed to disk and renamed into place with
 ``os.replace``, so no partial file is ever visible. What is finished is read from the file names
@@ -25,7 +27,7 @@ from typing import Any, Iterable
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from mazex.core.errors import ExploreError
+from mazex.core.errors import ExploreError, PluginError
 from mazex.core.study.plan import Base, Cell
 
 try:  # advisory locking (POSIX)
@@ -58,6 +60,15 @@ TIMING_COLUMNS = ("compute_seconds", "exploration_time")
 _ARROW_OF = {float: "double", int: "int64", bool: "bool", str: "string"}
 
 
+class StoreError(PluginError):
+    """The dataset directory could not be written mid-sweep (disk full, permissions): exit code 1,
+    finished chunks kept, the same command resumes once the cause is fixed."""
+
+
+def _why(exc: OSError) -> str:
+    return exc.strerror or " ".join(str(exc).split()) or type(exc).__name__
+
+
 def param_column(name: str) -> str:
     return f"param_{name}"
 
@@ -78,19 +89,42 @@ def part_name(cell: Cell, key: str, start: int, stop: int) -> str:
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
     tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _atomic_write_table(path: Path, table: pa.Table) -> None:
     tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}")
-    pq.write_table(table, tmp)
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        pq.write_table(table, tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # never leave a partial file behind
+        raise
+
+
+def part_problem(path: Path) -> str | None:
+    """Why the chunk file ``path`` cannot be trusted (unreadable, truncated, corrupted, or not
+    holding exactly the reps its name says), or ``None`` when it is whole."""
+    m = PART_RE.match(path.name)
+    start, stop = int(m["start"]), int(m["stop"])
+    try:
+        table = pq.read_table(path)
+        reps = table["rep"].to_pylist()
+    except Exception as exc:  # pyarrow raises its own errors on a damaged file
+        return f"unreadable ({type(exc).__name__}: {' '.join(str(exc).split())[:120]})"
+    if reps != list(range(start, stop)):
+        return f"holds reps {reps[:3]}... but its name says {start}-{stop - 1}"
+    return None
 
 
 def check_out_dir(out: Path) -> None:
@@ -129,7 +163,11 @@ class Store:
         self._lock()
         try:
             self._clean_tmp()
+            self._set_aside_damaged()
             self._open_manifest()
+        except OSError as exc:
+            self._unlock()
+            raise ExploreError(f"cannot write to {self.out}: {_why(exc)}") from None
         except BaseException:
             self._unlock()
             raise
@@ -139,7 +177,10 @@ class Store:
         self._unlock()
 
     def _lock(self) -> None:
-        fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(self.out / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise ExploreError(f"cannot write to {self.out}: {_why(exc)}") from None
         if fcntl is not None:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -157,6 +198,19 @@ class Store:
         for p in self.out.iterdir():
             if p.name.startswith(TMP_PREFIX):
                 p.unlink(missing_ok=True)
+
+    def _set_aside_damaged(self) -> None:
+        """Rename every damaged chunk file to ``.damaged-NAME`` (out of the dataset, kept for a
+        look) with a warning on stderr: its runs count as missing and are run again."""
+        import sys
+
+        for p in self.part_files():
+            problem = part_problem(p)
+            if problem is None:
+                continue
+            os.replace(p, p.with_name(f".damaged-{p.name}"))
+            print(f"warning: {self.out / p.name} is {problem}; set aside as .damaged-{p.name}, "
+                  "its runs will be run again", file=sys.stderr)
 
     def part_files(self) -> list[Path]:
         return sorted(p for p in self.out.iterdir() if PART_RE.match(p.name))
@@ -197,7 +251,10 @@ class Store:
         manifest = {"format": FORMAT, "base": self.base.as_dict(), "param_columns": columns}
         if self.map_path is not None:  # where the report finds the map for its animations
             manifest["map_path"] = self.map_path
-        _atomic_write_bytes(path, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
+        try:
+            _atomic_write_bytes(path, (json.dumps(manifest, indent=2, sort_keys=True) + "\n").encode())
+        except OSError as exc:
+            raise ExploreError(f"cannot write {path}: {_why(exc)}") from None
 
     def _migrate(self) -> None:
         """Give every existing file the current schema (new parameter columns, as nulls), so that
@@ -233,7 +290,13 @@ class Store:
                         for k, v in rec.items()} for rec in records]
         table = pa.Table.from_pylist(records, schema=self.schema)
         path = self.out / part_name(cell, key, start, stop)
-        _atomic_write_table(path, table)
+        try:
+            _atomic_write_table(path, table)
+        except OSError as exc:
+            kept = len(self.part_files())
+            raise StoreError(f"cannot write {path.name} in {self.out}: {_why(exc)}; the {kept} "
+                             "finished chunk files are kept, run the same command again to resume "
+                             "once that is fixed") from None
         return path
 
     def count_failed(self, keys: Iterable[str], reps: int, files: Iterable[Path] | None = None) -> int:

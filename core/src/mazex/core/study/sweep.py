@@ -20,6 +20,7 @@ from mazex.core.study.executors import ChunkTask, Outcome, make_executor
 from mazex.core.study.plan import Cell, Plan, SweepSpec, auto_chunk, chunk_ranges, params_json, rep_seed, resolve
 from mazex.core.study.progress import Progress
 from mazex.core.study.store import Store, check_out_dir, param_column
+from mazex.core.study.timeouts import default_run_timeout
 
 
 @dataclass
@@ -70,7 +71,18 @@ def records(plan: Plan, cell: Cell, outcomes: list[Outcome]) -> list[dict[str, A
     return out
 
 
-def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int) -> list[tuple[Cell, str, ChunkTask]]:
+def run_limit(plan: Plan, cell: Cell, run_timeout: float | None) -> float | None:
+    """A run's time limit in seconds: ``run_timeout`` when given (0: none), else
+    :func:`default_run_timeout` of the cell's grid, agents and round cap."""
+    if run_timeout is not None:
+        return None if run_timeout == 0 else float(run_timeout)
+    spec = plan.map_spec
+    rows, cols = grid_shape(cell.size) if spec is None else (spec.rows, spec.cols)
+    return default_run_timeout(rows, cols, cell.agents, cell.config(plan.base).options.round_cap)
+
+
+def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int,
+                run_timeout: float | None = None) -> list[tuple[Cell, str, ChunkTask]]:
     """The missing reps of every cell as chunks, ordered rep block first so that partial results
     cover every cell early."""
     out = []
@@ -79,19 +91,20 @@ def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int) -> list[tuple
         key = cell.key(plan.base)
         missing = [r for r in range(reps) if r not in done.get(key, ())]
         config = cell.config(plan.base)
+        limit = run_limit(plan, cell, run_timeout)
         for start, stop in chunk_ranges(missing, chunk):
             rr = tuple(range(start, stop))
             seeds = tuple(rep_seed(plan.base.seed, cell.size, cell.obstacle_prob, cell.agents, r)
                           for r in rr)
             out.append((cell, key, ChunkTask(index, config, rr, seeds, plan.map_path,
-                                             plan.base.map_digest)))
+                                             plan.base.map_digest, limit)))
     out.sort(key=lambda item: (item[2].start, item[2].index))
     return out
 
 
 def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers: int | None = None,
               scheduler: str | None = None, chunk: int = 0, registry: Registry | None = None,
-              progress: bool | None = None) -> SweepResult:
+              progress: bool | None = None, run_timeout: float | None = None) -> SweepResult:
     """Run (or resume) a sweep into the dataset directory ``out``.
 
     :param executor: ``local`` (worker processes; ``workers=1`` runs in this process) or ``dask``.
@@ -101,11 +114,15 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     :param registry: plugins (default: the installed ones). Plugin classes registered at runtime
         are only seen by the in-process executor.
     :param progress: show the progress bar (default: when stderr is a terminal).
+    :param run_timeout: seconds a run may take before it is stopped and recorded as failed
+        (``timed out after N s``); ``None``: :func:`default_run_timeout` per cell; 0: no limit.
     :raises ExploreError: bad input, before anything runs.
     """
     out = Path(out)
     check_out_dir(out)
     check_range("chunk", chunk, 0, CHUNK_MAX)
+    if run_timeout is not None and not (0 <= run_timeout < float("inf")):
+        raise ExploreError(f"run timeout must be 0 (none) or a positive number of seconds, got {run_timeout}")
     registry = registry or default_registry()
     plan = resolve(spec, registry)
     runner = make_executor(executor, workers, scheduler, registry)
@@ -121,7 +138,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
         if todo:
             with runner:
                 size = chunk or auto_chunk(todo, runner.slots)
-                work = tasks_to_do(plan, done, size)
+                work = tasks_to_do(plan, done, size, run_timeout)
                 by_task = {id(task): (cell, key) for cell, key, task in work}
                 bar = Progress(todo, enabled=progress)
                 try:
@@ -144,7 +161,12 @@ def load_runs(out: Path | str, plan: Plan | None = None) -> pd.DataFrame:
         raise ExploreError(f"{out} is not a directory" if out.exists() else f"{out} does not exist")
     if not any(p.name.startswith("part-") and p.suffix == ".parquet" for p in out.iterdir()):
         raise ExploreError(f"{out} holds no runs (no part-*.parquet files)")
-    df = pd.read_parquet(out)
+    try:
+        df = pd.read_parquet(out)
+    except Exception as exc:  # a damaged chunk file: pyarrow's own error
+        raise ExploreError(f"{out}: cannot read the dataset ({type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())[:160]}); the sweep command sets damaged "
+                           "chunk files aside and runs them again") from None
     if plan is not None:
         wanted = {(c.variant.selector, c.variant.params_json, c.agents, c.size, c.obstacle_prob)
                   for c in plan.cells}
