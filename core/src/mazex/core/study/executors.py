@@ -18,10 +18,10 @@ from dataclasses import dataclass
 from typing import Iterable, Iterator
 
 from mazex.core.errors import ExploreError, PluginError
-from mazex.core.experiment import ExperimentConfig, run_batch
+from mazex.core.experiment import ExperimentConfig, load_kernels, run_batch
 from mazex.core.limits import WORKERS_MAX, check_range
 from mazex.core.plugins import Registry
-from mazex.core.study.timeouts import RunTimeout, time_limit, timeout_text
+from mazex.core.study.timeouts import RunTimeout, load_limit, time_limit, timeout_text
 
 
 class SweepError(PluginError):
@@ -81,7 +81,8 @@ def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome
     """Run a chunk as one batch. If the batch raises :class:`PluginError` or goes past
     ``task.timeout``, run its seeds one by one, each under the limit, so that only the failing
     runs are recorded as failed (with the error text, or ``timed out after N s``); the others
-    are the same runs as in the batch (results never depend on the batch)."""
+    are the same runs as in the batch (results never depend on the batch). The kernels are
+    loaded first (one round of the first seed) under :func:`load_limit`, outside the runs' limit."""
     factory, map_name = _chunk_map(task)
 
     def batch(seeds: list[int]) -> list[dict]:
@@ -92,6 +93,15 @@ def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome
                 row["map"] = map_name
         return rows
 
+    loading = load_limit(task.timeout)
+    try:  # the kernels' loading is not a run's time: it has its own, longer limit
+        with time_limit(loading):
+            load_kernels(task.config, task.seeds[0], registry, factory)
+    except PluginError:
+        pass  # the runs below record it
+    except RunTimeout:
+        text = f"timed out after {loading:g} s in its first round (the kernels' loading)"
+        return [(r, s, None, text) for r, s in zip(task.reps, task.seeds)]
     try:
         rows = batch(list(task.seeds))
         return [(r, s, row, None) for r, s, row in zip(task.reps, task.seeds, rows)]

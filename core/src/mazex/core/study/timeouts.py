@@ -37,6 +37,16 @@ def default_run_timeout(rows: int, cols: int, agents: int, round_cap: int | None
     return BASE_SECONDS + SECONDS_PER_AGENT_ROUND * agents * cap
 
 
+#: the kernels' loading (one round of a chunk's first seed, before its runs) may take at least
+#: this long: loading from Taichi's cache takes 5-10 s, a compile without the cache minutes
+LOAD_SECONDS = 300.0
+
+
+def load_limit(run_limit: float | None) -> float | None:
+    """The limit of the kernels' loading: ``max(run limit, LOAD_SECONDS)`` (``None``: none)."""
+    return None if run_limit is None else max(run_limit, LOAD_SECONDS)
+
+
 def timeout_text(seconds: float) -> str:
     return f"timed out after {seconds:g} s"
 
