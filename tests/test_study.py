@@ -286,27 +286,56 @@ def test_report_files_and_tables_agree_with_the_dataset(local_sweep, tmp_path, m
                  "anim-cu-lvp.gif"):
         assert (out / name).stat().st_size > 0, name
     df = pd.read_parquet(local_sweep)
-    # summary: means and stds per cell
+    # summary: means, stds and the 95% interval (Student t) per cell, worked out from the runs
+    from scipy import stats as st
+
     summary = pd.read_csv(out / "summary.csv")
     for metric in ("rounds", "exploration_cost", "comm_cost_bits", "exploration_efficiency"):
-        mine = df.groupby(["selector", "size", "obstacle_prob", "agents"])[metric].agg(["mean", "std"])
+        mine = df.groupby(["selector", "size", "obstacle_prob", "agents"])[metric].agg(["mean", "std", "count"])
         theirs = summary[summary["metric"] == metric].set_index(["selector", "size", "obstacle_prob", "agents"])
         assert np.allclose(theirs.loc[mine.index, "mean"], mine["mean"])
         assert np.allclose(theirs.loc[mine.index, "std"], mine["std"])
-        assert (theirs["ci_low"] <= theirs["mean"]).all() and (theirs["mean"] <= theirs["ci_high"]).all()
-    # composite: the ranks of one metric in one cell are 1..n (or their tie means)
+        half = st.t.ppf(0.975, mine["count"] - 1) * mine["std"] / np.sqrt(mine["count"])
+        assert np.allclose(theirs.loc[mine.index, "ci_high"] - theirs.loc[mine.index, "mean"], half)
+        assert np.allclose(theirs.loc[mine.index, "mean"] - theirs.loc[mine.index, "ci_low"], half)
+    # composite (default: time left out): per cell and metric the lower mean (higher for
+    # efficiency) gets 2 points, the other 1, equal means 1.5 each; the score is their sum
     comp = pd.read_csv(out / "composite.csv")
     assert list(comp.columns[:5]) == ["size", "obstacle_prob", "agents", "selector", "score"]
-    assert len(comp) == 8
-    assert comp.groupby(["obstacle_prob", "agents"])["rank_rounds"].sum().eq(3).all()
-    assert comp["score"].between(5, 10).all()
-    # paired: differences on the same rep
+    assert len(comp) == 8 and "rank_exploration_time" not in comp
+    means = df.groupby(["obstacle_prob", "agents", "selector"])[
+        ["rounds", "exploration_cost", "exploration_efficiency", "comm_cost_bits", "exploration_time"]].mean()
+
+    def points(metrics):
+        out = {}
+        for (p, a), g in means.groupby(level=[0, 1]):
+            for sel in ("nf", "cu-lvp"):
+                other = "cu-lvp" if sel == "nf" else "nf"
+                total = 0.0
+                for m in metrics:
+                    mine_v, their_v = g.loc[(p, a, sel), m], g.loc[(p, a, other), m]
+                    better = mine_v > their_v if m == "exploration_efficiency" else mine_v < their_v
+                    total += 1.5 if mine_v == their_v else (2 if better else 1)
+                out[(p, a, sel)] = total
+        return out
+
+    default = points(["rounds", "exploration_cost", "exploration_efficiency", "comm_cost_bits"])
+    assert comp.set_index(["obstacle_prob", "agents", "selector"])["score"].to_dict() == default
+    paper = pd.read_csv(out / "composite-paper.csv")  # the paper's strict definition, time included
+    assert paper.set_index(["obstacle_prob", "agents", "selector"])["score"].to_dict() == points(
+        ["exploration_time", "rounds", "exploration_cost", "exploration_efficiency", "comm_cost_bits"])
+    page = (out / "index.html").read_text()
+    assert "This is the default" in page and "composite-paper.csv" in page
+    # paired: differences on the same rep, and the Wilcoxon p-value of those differences
     paired = pd.read_csv(out / "paired.csv")
-    cell = paired[(paired["agents"] == 2) & (paired["obstacle_prob"] == 0.85) & (paired["metric"] == "rounds")]
-    a = df[(df["agents"] == 2) & (df["obstacle_prob"] == 0.85)].pivot(index="rep", columns="selector",
-                                                                       values="rounds")
-    assert cell["mean_diff"].item() == pytest.approx((a["cu-lvp"] - a["nf"]).mean())
-    assert 0 <= paired["p_wilcoxon"].min() and paired["p_wilcoxon"].max() <= 1
+    a = df[(df["agents"] == 2) & (df["obstacle_prob"] == 0.15)].pivot(index="rep", columns="selector",
+                                                                       values="exploration_cost")
+    cell = paired[(paired["agents"] == 2) & (paired["obstacle_prob"] == 0.15) &
+                  (paired["metric"] == "exploration_cost")]
+    d = (a["cu-lvp"] - a["nf"]).to_numpy()
+    assert cell["mean_diff"].item() == pytest.approx(d.mean())
+    expected_p = 1.0 if not d.any() else st.wilcoxon(d, zero_method="wilcox").pvalue
+    assert cell["p_wilcoxon"].item() == pytest.approx(expected_p)
     # the page: local files only, the animations on one maze, side by side
     page = (out / "index.html").read_text()
     assert "http://" not in page and "https://" not in page and "<script" not in page
@@ -326,20 +355,74 @@ def test_report_without_the_animation_module_says_so(local_sweep, monkeypatch):
     assert made == [] and "not installed" in note
 
 
+TUNE = ["tune", "--selector", "cu-lvp", "--param", "lambda=0,0.8", "--size", "9", "--agents", "1,2",
+        "--obstacle-prob", "0.85", "--reps", "2", "--workers", "1"]
+
+
 def test_tune_sweeps_values_and_ranks_them_by_copeland(tmp_path):
     out = tmp_path / "tune"
-    r = runner.invoke(app, ["tune", "--selector", "cu-lvp", "--param", "lambda=0,0.8", "--size", "9",
-                            "--agents", "1,2", "--obstacle-prob", "0.85", "--reps", "2", "--workers", "1",
-                            "--out", str(out)])
+    r = runner.invoke(app, [*TUNE, "--out", str(out)])
     assert r.exit_code == 0, r.output
+    assert "significant differences only" in r.stdout and "the paper's strict definition" in r.stdout
     df = pd.read_parquet(out)  # the _tune folder is not part of the dataset
     assert len(df) == 8 and set(df["param_lambda"]) == {0.0, 0.8}
-    table = pd.read_csv(out / "_tune" / "copeland.csv")
-    assert set(table["selector"]) == {"cu-lvp[lambda=0]", "cu-lvp[lambda=0.8]"}
-    assert table["score"].sum() == 0 and (table["wins"] + table["losses"] + table["ties"]).eq(10).all()
-    again, _ = copeland(cell_means(with_methods(df, always_params=True)))
-    assert again.set_index("selector")["score"].to_dict() == table.set_index("selector")["score"].to_dict()
+    table = pd.read_csv(out / "_tune" / "copeland.csv").set_index("selector")
+    assert set(table.index) == {"cu-lvp[lambda=0]", "cu-lvp[lambda=0.8]"}
+    # 2 runs a side can never differ at 5% (Mann-Whitney's smallest two-sided p is 1/3): all ties
+    assert table["ties"].to_dict() == {"cu-lvp[lambda=0]": 8, "cu-lvp[lambda=0.8]": 8}
+    assert (table["score"] == 0).all()
+    # the paper's strict definition: the better mean of each (agents, metric) scores, by hand
+    paper = pd.read_csv(out / "_tune" / "copeland-paper.csv").set_index("selector")
+    means = df.groupby(["agents", "param_lambda"])[["exploration_time", "rounds", "exploration_cost",
+                                                    "exploration_efficiency", "comm_cost_bits"]].mean()
+    score = 0
+    for a in (1, 2):
+        for m in means.columns:
+            x, y = means.loc[(a, 0.0), m], means.loc[(a, 0.8), m]
+            if x != y:
+                score += 1 if ((x > y) == (m == "exploration_efficiency")) else -1
+    assert paper.loc["cu-lvp[lambda=0]", "score"] == score
+    assert paper.loc["cu-lvp[lambda=0.8]", "score"] == -score
     assert (out / "_tune" / "copeland.png").stat().st_size > 0
+    md = (out / "_tune" / "copeland.md").read_text()
+    assert "Default (noise-aware)" in md and "Mann-Whitney U" in md and "strict definition" in md
+
+
+def test_two_sweeps_of_identical_runs_rank_alike_by_default(tmp_path):
+    """Two sweeps of the same runs differ only in their timing columns: the default ranking does not
+    change, the paper's strict one (which counts any time difference) does."""
+    from mazex.core.study.tune import copeland_of
+
+    out = tmp_path / "tune"
+    assert runner.invoke(app, [*TUNE[:-4], "--reps", "8", "--workers", "1", "--out", str(out)]).exit_code == 0
+    first = pd.read_parquet(out)
+    second = first.copy()
+    fast = first["param_lambda"] == 0.0  # another sweep's timing: lambda=0 now looks slower
+    second["exploration_time"] = np.where(fast, 2.0, 1.0) * first["exploration_time"].max()
+    first = first.assign(exploration_time=np.where(fast, 1.0, 2.0) * first["exploration_time"].max())
+    t1, _, _ = copeland_of(first, tmp_path / "a")
+    t2, _, _ = copeland_of(second, tmp_path / "b")
+    pd.testing.assert_frame_equal(t1, t2)
+    p1 = pd.read_csv(tmp_path / "a" / "copeland-paper.csv")
+    p2 = pd.read_csv(tmp_path / "b" / "copeland-paper.csv")
+    assert not p1.equals(p2)
+
+
+def test_metrics_choose_the_ranking_metrics(tmp_path, local_sweep):
+    out = tmp_path / "tune"
+    r = runner.invoke(app, [*TUNE, "--metrics", "rounds,exploration_time", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    table = pd.read_csv(out / "_tune" / "copeland.csv")
+    assert (table["wins"] + table["losses"] + table["ties"] == 4).all()  # 2 cells x 2 metrics
+    rep = tmp_path / "report"
+    r = runner.invoke(app, ["report", str(local_sweep), "--out", str(rep), "--no-animate",
+                            "--metrics", "rounds"])
+    assert r.exit_code == 0, r.output
+    comp = pd.read_csv(rep / "composite.csv")
+    assert comp["score"].isin([1.0, 1.5, 2.0]).all() and "rank_exploration_cost" not in comp
+    bad = runner.invoke(app, [*TUNE, "--metrics", "speed", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "--metrics takes one or more of exploration_time" in bad.stderr
+    assert not (tmp_path / "bad").exists()
 
 
 # --------------------------------------------------------------------------- by hand
@@ -505,3 +588,24 @@ def test_tune_on_a_map(tmp_path):
     assert set(df["param_lambda"]) == {0.0, 0.5}
     table = pd.read_csv(out / "_tune" / "copeland.csv")
     assert len(table) == 2
+
+
+def test_noise_aware_copeland_by_hand():
+    """A better mean wins only when Mann-Whitney U finds the runs different at 5%: A's six runs
+    (1..6) against B's (11..16) give p = 0.0022 (B loses on rounds); C's runs are A's reordered
+    with one changed (1..5, 7): C's mean is worse but p = 0.94, a tie."""
+    from scipy.stats import mannwhitneyu
+
+    runs = pd.DataFrame({
+        "method": ["A"] * 6 + ["B"] * 6 + ["C"] * 6, "size": 9, "obstacle_prob": 0.85, "agents": 2,
+        "rounds": [1, 2, 3, 4, 5, 6] + [11, 12, 13, 14, 15, 16] + [5, 4, 3, 2, 1, 7],
+    })
+    assert mannwhitneyu([1, 2, 3, 4, 5, 6], [11, 12, 13, 14, 15, 16]).pvalue == pytest.approx(0.0022, abs=1e-4)
+    means = cell_means(runs, ["rounds"])
+    noisy, _ = copeland(means, ["rounds"], runs=runs, alpha=0.05)
+    t = noisy.set_index("selector")
+    # A-B: A wins; A-C: tie; B-C: C wins (p = 0.0022 likewise)
+    assert t["score"].to_dict() == {"A": 1, "B": -2, "C": 1}
+    assert t["ties"].to_dict() == {"A": 1, "B": 0, "C": 1}
+    strict, _ = copeland(means, ["rounds"])
+    assert strict.set_index("selector")["score"].to_dict() == {"A": 2, "B": -2, "C": 0}

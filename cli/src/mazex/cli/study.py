@@ -91,6 +91,9 @@ ExecutorOpt = Annotated[str, typer.Option(help="local (worker processes) or dask
 SchedulerOpt = Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")]
 WorkersOpt = Annotated[int, typer.Option(help="local worker processes (0: one per core; 1: in this process)")]
 ChunkOpt = Annotated[int, typer.Option(help="reps per chunk (0: automatic); results do not depend on it")]
+MetricsOpt = Annotated[str, typer.Option(
+    help="metrics of the rankings, comma-separated, of exploration_time, rounds, exploration_cost, "
+         "exploration_efficiency, comm_cost_bits (default: all but exploration_time)")]
 TimeoutOpt = Annotated[Optional[float], typer.Option(
     help="seconds a run may take before it is stopped and recorded as failed (default: 60 + "
          "0.002 x agents x round cap; 0: no limit)")]
@@ -143,12 +146,13 @@ def report(
     baseline: Annotated[Optional[str], typer.Option(
         help="method of the paired comparisons (default: nf when present)")] = None,
     animate: Annotated[bool, typer.Option(help="animate every method on one maze (needs mazex.core.animate)")] = True,
+    metrics: MetricsOpt = "rounds,exploration_cost,exploration_efficiency,comm_cost_bits",
 ) -> None:
     """Statistics, the paper's figure, the composite index, paired comparisons and index.html."""
     from mazex.core.study.report import make_report
 
     _check_out(out)
-    result = make_report(dataset, out, baseline=baseline, animate=animate)
+    result = make_report(dataset, out, baseline=baseline, animate=animate, metrics=metrics)
     typer.echo(f"report: {result.runs} runs ({result.failed} failed) -> {out / 'index.html'}")
 
 
@@ -171,6 +175,7 @@ def tune(
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
     run_timeout: TimeoutOpt = None,
+    metrics: MetricsOpt = "rounds,exploration_cost,exploration_efficiency,comm_cost_bits",
 ) -> None:
     """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/)."""
     from mazex.core.study.tune import run_tune
@@ -180,9 +185,13 @@ def tune(
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
                  map_path)
+    from mazex.core.study.stats import check_metrics
+
     result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk,
-                      run_timeout=run_timeout)
-    best = result.table.iloc[0]
-    typer.echo(f"copeland: best {best['selector']} (score {best['score']}) -> "
-               f"{out / '_tune' / 'copeland.csv'}")
+                      run_timeout=run_timeout, metrics=check_metrics(metrics))
+    best, strict = result.table.iloc[0], result.paper.iloc[0]
+    typer.echo(f"copeland: best {best['selector']} (score {best['score']}; significant differences "
+               f"only, {metrics}) -> {out / '_tune' / 'copeland.csv'}")
+    typer.echo(f"copeland (the paper's strict definition, all five metrics): best {strict['selector']} "
+               f"(score {strict['score']}) -> {out / '_tune' / 'copeland-paper.csv'}")
     _report_failures(result.sweep)

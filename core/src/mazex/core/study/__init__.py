@@ -14,11 +14,11 @@ import importlib
 
 _WHERE = {
     "ChunkTask": "executors", "SweepError": "executors", "run_chunk": "executors",
-    "HIGHER_IS_BETTER": "plan", "METRICS": "plan", "PAPER_AGENTS": "plan",
+    "HIGHER_IS_BETTER": "plan", "METRICS": "plan", "RANKING_METRICS": "plan", "PAPER_AGENTS": "plan",
     "PAPER_OBSTACLE_PROBS": "plan", "PAPER_SELECTORS": "plan", "SweepSpec": "plan",
     "rep_seed": "plan", "resolve": "plan",
     "make_report": "report",
-    "composite_index": "stats", "copeland": "stats", "method_labels": "stats", "paired": "stats",
+    "composite_index": "stats", "copeland": "stats", "check_metrics": "stats", "method_labels": "stats", "paired": "stats",
     "summarize": "stats",
     "TIMING_COLUMNS": "store",
     "SweepResult": "sweep", "load_runs": "sweep", "run_sweep": "sweep",

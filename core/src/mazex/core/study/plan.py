@@ -39,6 +39,10 @@ PAPER_OBSTACLE_PROBS = (0.85, 0.15)
 METRICS = ("exploration_time", "rounds", "exploration_cost", "exploration_efficiency",
            "comm_cost_bits")
 HIGHER_IS_BETTER = frozenset({"exploration_efficiency"})
+#: The default metrics of the rankings (composite index, Copeland): the paper's five but the
+#: wall-clock ``exploration_time``, whose differences between candidates are mostly timing noise
+#: (runs take milliseconds; the machine's load decides them).
+RANKING_METRICS = ("rounds", "exploration_cost", "exploration_efficiency", "comm_cost_bits")
 
 
 def prob_key(obstacle_prob: float) -> int:

@@ -5,7 +5,9 @@ Files written to the report directory:
 - ``summary.csv`` / ``summary.md``: per (selector, size, obstacle_prob, agents, metric) n, mean,
   std, sem and the 95% confidence interval of the mean.
 - ``metrics.png`` (``metrics-size<N>.png`` per size when there are several): the paper's figure.
-- ``composite.csv`` / ``composite.md`` / ``composite.png``: the composite index (SPEC section 8).
+- ``composite.csv`` / ``composite.md`` / ``composite.png``: the composite index (SPEC section 8),
+  by default without the wall-clock exploration time (``metrics``); ``composite-paper.csv`` /
+  ``.md``: the paper's strict definition over all five metrics.
 - ``paired.csv`` / ``paired.md``: every method against the baseline on the identical mazes.
 - ``anim-<selector>.gif``: one animation per method on the same maze, when ``mazex.core.animate``
   is installed.
@@ -27,9 +29,9 @@ from mazex.core.engine import ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.experiment import ExperimentConfig
 from mazex.core.study import figures
-from mazex.core.study.plan import METRICS
-from mazex.core.study.stats import (cell_means, composite_index, method_order, ok_runs, paired,
-                                    summarize, with_methods)
+from mazex.core.study.plan import METRICS, RANKING_METRICS
+from mazex.core.study.stats import (cell_means, check_metrics, composite_index, method_order, ok_runs,
+                                    paired, summarize, with_methods)
 from mazex.core.study.store import check_out_dir
 from mazex.core.study.sweep import load_runs
 
@@ -82,11 +84,11 @@ def summary_table(summary: pd.DataFrame, methods: list[str]) -> tuple[list[str],
     return headers, rows
 
 
-def composite_table(comp: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+def composite_table(comp: pd.DataFrame, metrics=METRICS) -> tuple[list[str], list[list[str]]]:
     headers = ["size", "obstacle_prob", "agents", "selector", "score"] + \
-        [f"rank {SHORT[m]}" for m in METRICS]
+        [f"rank {SHORT[m]}" for m in metrics]
     rows = [[str(r["size"]), f"{r['obstacle_prob']:g}", str(r["agents"]), r["selector"],
-             _num(float(r["score"]))] + [_num(float(r[f"rank_{m}"])) for m in METRICS]
+             _num(float(r["score"]))] + [_num(float(r[f"rank_{m}"])) for m in metrics]
             for _, r in comp.iterrows()]
     return headers, rows
 
@@ -211,12 +213,15 @@ details{margin-bottom:1em}"""
 
 
 def make_report(dataset: Path | str, out: Path | str, baseline: str | None = None,
-                animate: bool = True) -> ReportResult:
+                animate: bool = True, metrics=RANKING_METRICS) -> ReportResult:
     """Write the report of the sweep dataset ``dataset`` into the directory ``out``.
 
     :param baseline: the method of the paired comparisons (default: ``nf`` when present, else the
         paired comparisons are skipped).
     :param animate: make the animations when ``mazex.core.animate`` exists.
+    :param metrics: the metrics of the composite index (default: the paper's five but the
+        wall-clock exploration time, :data:`RANKING_METRICS`); the paper's strict index over all
+        five is written beside it as ``composite-paper.csv`` / ``.md``.
     :raises ExploreError: no dataset, ``out`` is a file, ``baseline`` not in the dataset.
     """
     out = Path(out)
@@ -226,6 +231,7 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     if inside is not None and not (inside and inside[0].startswith(("_", "."))):
         raise ExploreError(f"--out {out} is inside the dataset {dataset}, where it would be read as "
                            "data; use another directory (or a '_'-prefixed one inside it)")
+    metrics = check_metrics(metrics)
     runs = load_runs(dataset)
     df = with_methods(runs)
     methods = method_order(df["method"])
@@ -262,11 +268,17 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     files += metric_pngs
 
     means = cell_means(df)
-    comp = composite_index(means)
+    comp = composite_index(means, metrics)
     comp.to_csv(out / "composite.csv", index=False)
     files.append(out / "composite.csv")
-    c_head, c_rows = composite_table(comp)
-    write("composite.md", "# Composite index (higher is better)\n\n" + to_markdown(c_head, c_rows))
+    c_head, c_rows = composite_table(comp, metrics)
+    write("composite.md", f"# Composite index (higher is better; the default: {', '.join(metrics)})\n\n"
+          + to_markdown(c_head, c_rows))
+    paper = composite_index(means, METRICS)  # the paper's strict definition, beside it
+    paper.to_csv(out / "composite-paper.csv", index=False)
+    files.append(out / "composite-paper.csv")
+    write("composite-paper.md", "# Composite index, the paper's definition (all five metrics)\n\n"
+          + to_markdown(*composite_table(paper, METRICS)))
     comp_pngs = [figures.composite_figure(comp, methods, size, out / per_size("composite", size),
                                           map_name)
                  for size in sizes]
@@ -307,7 +319,11 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     parts += [f"<p><img src=\"{p.name}\" alt=\"metrics\"></p>" for p in metric_pngs]
     parts += ["<h2>Composite index</h2><p>Per (size, obstacle_prob, agents): min-max scaled means, "
               "ranked per metric with the best method getting n points; the score is the sum over "
-              "time, rounds, cost, efficiency and communication (higher is better). "
+              f"{html.escape(', '.join(metrics))} (higher is better). This is the default; the "
+              "wall-clock exploration time is left out unless --metrics names it, as its "
+              "differences between methods are mostly timing noise. The paper's strict definition "
+              "(all five metrics, time included) is beside it: <a href=\"composite-paper.csv\">"
+              "composite-paper.csv</a>, <a href=\"composite-paper.md\">composite-paper.md</a>. "
               "<a href=\"composite.csv\">composite.csv</a></p>"]
     parts += [f"<p><img src=\"{p.name}\" alt=\"composite index\"></p>" for p in comp_pngs]
     parts += ["<details open><summary>table</summary>", to_html(c_head, c_rows), "</details>",

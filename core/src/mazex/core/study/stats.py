@@ -17,6 +17,17 @@ Conventions (documented in the README):
 - Copeland: for every pair of candidates and every (size, agents, obstacle_prob, metric) cell of
   means, the better mean scores +1 and the other -1 (equal means: 0 each). Candidates are ranked by
   total (rank 1 = best; equal totals share the better rank).
+
+Noise-aware rankings (the defaults of ``explore report`` and ``explore tune``):
+
+- both leave ``exploration_time`` out (:data:`RANKING_METRICS`): it is wall-clock time of runs
+  that take milliseconds, so its differences between candidates are mostly the machine's load;
+- Copeland also counts a comparison as a win only when the two candidates' runs in that cell
+  differ significantly: a two-sided Mann-Whitney U test at the 5% level (:data:`ALPHA`) on the
+  per-run values; otherwise it is a tie. Two sweeps of identical runs then rank identically.
+
+The paper's strict definitions (all five metrics, any difference of means decides) are written
+beside them (``*-paper`` files).
 """
 
 from __future__ import annotations
@@ -30,7 +41,10 @@ import numpy as np
 import pandas as pd
 
 from mazex.core.errors import ExploreError
-from mazex.core.study.plan import HIGHER_IS_BETTER, METRICS, PAPER_SELECTORS
+from mazex.core.study.plan import HIGHER_IS_BETTER, METRICS, PAPER_SELECTORS, RANKING_METRICS
+
+#: the significance level of the noise-aware Copeland comparison (two-sided Mann-Whitney U)
+ALPHA = 0.05
 
 CELL = ["size", "obstacle_prob", "agents"]
 SUMMARY_METRICS = METRICS + ("map_quality", "coverage", "overlap", "compute_seconds")
@@ -173,12 +187,51 @@ def composite_index(means: pd.DataFrame, metrics=METRICS) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
-def copeland(means: pd.DataFrame, metrics=METRICS, order: list[str] | None = None
+def check_metrics(metrics) -> tuple[str, ...]:
+    """``metrics`` (names, or one comma-separated string) checked against the paper's five."""
+    if isinstance(metrics, str):
+        metrics = [m.strip() for m in metrics.split(",") if m.strip()]
+    metrics = tuple(dict.fromkeys(metrics))
+    unknown = [m for m in metrics if m not in METRICS]
+    if unknown or not metrics:
+        raise ExploreError(f"--metrics takes one or more of {', '.join(METRICS)}; got "
+                           f"{', '.join(unknown) if unknown else 'none'}")
+    return metrics
+
+
+def mann_whitney_p(x: np.ndarray, y: np.ndarray) -> float:
+    """Two-sided Mann-Whitney U p-value of two samples; 1.0 when they cannot differ (fewer than two
+    values on a side, or every value equal)."""
+    from scipy.stats import mannwhitneyu
+
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    x, y = x[~np.isnan(x)], y[~np.isnan(y)]
+    if len(x) < 2 or len(y) < 2 or np.all(np.concatenate([x, y]) == x[0]):
+        return 1.0
+    return float(mannwhitneyu(x, y, alternative="two-sided").pvalue)
+
+
+def _samples(runs: pd.DataFrame, metrics) -> dict:
+    """``{(method, size, obstacle_prob, agents): {metric: values}}`` of the runs without errors."""
+    runs = ok_runs(runs)
+    out = {}
+    for (method, *cell), g in runs.groupby(["method", *CELL], sort=False):
+        out[(method, *cell)] = {m: pd.to_numeric(g[m], errors="coerce").to_numpy(dtype=float)
+                                for m in metrics}
+    return out
+
+
+def copeland(means: pd.DataFrame, metrics=METRICS, order: list[str] | None = None,
+             runs: pd.DataFrame | None = None, alpha: float | None = None
              ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The Copeland comparison of SPEC section 8 from a table of means.
 
     :param order: the candidates' order (default: as they come in ``means``); it orders ``pairs``
         and breaks ties in ``table``.
+    :param runs: with ``alpha``, the runs behind ``means`` (with a ``method`` column): a better mean
+        then wins only when the two candidates' runs in that cell differ at level ``alpha``
+        (two-sided Mann-Whitney U, :func:`mann_whitney_p`); otherwise the comparison is a tie.
     :returns: ``(table, pairs)``: ``table`` has ``selector, wins, losses, ties, score, rank`` (best
         first); ``pairs`` is the matrix of net scores of the row candidate against the column one.
     """
@@ -192,11 +245,17 @@ def copeland(means: pd.DataFrame, metrics=METRICS, order: list[str] | None = Non
     losses = np.zeros(n, int)
     ties = np.zeros(n, int)
     net = np.zeros((n, n), int)
-    for _, g in means.groupby(cell, sort=True):
+    samples = _samples(runs, metrics) if (runs is not None and alpha is not None) else None
+    for key, g in means.groupby(cell, sort=True):
+        key = key if isinstance(key, tuple) else (key,)
         for m in metrics:
             vals = {s: float(v) for s, v in zip(g["selector"], g[m]) if not pd.isna(v)}
             for a, b in combinations(sorted(vals, key=idx.get), 2):
                 va, vb = vals[a], vals[b]
+                if samples is not None and va != vb:
+                    p = mann_whitney_p(samples[(a, *key)][m], samples[(b, *key)][m])
+                    if not p < alpha:
+                        va = vb  # not significant: a tie
                 if va == vb:
                     ties[idx[a]] += 1
                     ties[idx[b]] += 1

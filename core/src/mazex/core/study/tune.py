@@ -3,8 +3,10 @@
 Each parameter value (each combination, for several parameters) is its own selector variant; the
 sweep is :func:`mazex.core.study.sweep.run_sweep` (resumable, any executor). The comparison is
 written to ``DIR/_tune/`` (a ``_`` folder, which ``pandas.read_parquet(DIR)`` ignores):
-``copeland.csv`` (candidate, wins, losses, ties, score, rank), ``copeland_pairs.csv`` (net score of
-each candidate against each other), ``copeland.md`` and ``copeland.png``.
+``copeland.csv`` (candidate, wins, losses, ties, score, rank; the default, noise-aware comparison,
+see :mod:`mazex.core.study.stats`), ``copeland_pairs.csv`` (net score of each candidate against
+each other), ``copeland-paper.csv`` (the paper's strict definition), ``copeland.md`` (both) and
+``copeland.png``.
 """
 
 from __future__ import annotations
@@ -17,9 +19,9 @@ import pandas as pd
 from mazex.core.errors import ExploreError
 from mazex.core.plugins import Registry, default_registry
 from mazex.core.study import figures
-from mazex.core.study.plan import SweepSpec, resolve
+from mazex.core.study.plan import METRICS, RANKING_METRICS, SweepSpec, resolve
 from mazex.core.study.report import to_markdown
-from mazex.core.study.stats import cell_means, copeland, with_methods
+from mazex.core.study.stats import ALPHA, cell_means, check_metrics, copeland, with_methods
 from mazex.core.study.sweep import SweepResult, load_runs, run_sweep
 
 TUNE_DIR = "_tune"
@@ -27,39 +29,61 @@ TUNE_DIR = "_tune"
 
 @dataclass
 class TuneResult:
+    """``table`` and ``pairs`` are the default (noise-aware) comparison; ``paper`` is the table of
+    the paper's strict definition."""
+
     sweep: SweepResult
     table: pd.DataFrame
     pairs: pd.DataFrame
     files: list[Path]
+    paper: pd.DataFrame | None = None
 
 
-def copeland_of(df: pd.DataFrame, out: Path, title: str = "Copeland score",
-                variants=None) -> tuple[pd.DataFrame, pd.DataFrame, list[Path]]:
-    """The Copeland table of the runs ``df`` (every variant a candidate), written to ``out``;
-    ``variants`` (:class:`Variant` list) gives the candidates' order (the plot's too)."""
+def _rows(table: pd.DataFrame) -> list[list[str]]:
+    return [[str(r["rank"]), r["selector"], str(r["score"]), str(r["wins"]), str(r["losses"]),
+             str(r["ties"])] for _, r in table.iterrows()]
+
+
+def copeland_of(df: pd.DataFrame, out: Path, title: str = "Copeland score", variants=None,
+                metrics=RANKING_METRICS) -> tuple[pd.DataFrame, pd.DataFrame, list[Path]]:
+    """The Copeland tables of the runs ``df`` (every variant a candidate), written to ``out``:
+    the default, noise-aware one on ``metrics`` (a win needs a significant difference,
+    :data:`ALPHA`) in ``copeland.csv``, ``copeland_pairs.csv``, ``copeland.png``, and the paper's
+    strict one (all five metrics, any difference of means) in ``copeland-paper.csv``; both in
+    ``copeland.md``. ``variants`` (:class:`Variant` list) gives the candidates' order."""
     df = with_methods(df, always_params=True)
     order = None
     if variants is not None:
         label = dict(zip(zip(df["selector"], df["params"]), df["method"]))
         order = [label[k] for k in ((v.selector, v.params_json) for v in variants) if k in label]
-    table, pairs = copeland(cell_means(df), order=order)
+    metrics = check_metrics(metrics)
+    table, pairs = copeland(cell_means(df, metrics), metrics, order=order, runs=df, alpha=ALPHA)
+    paper, _ = copeland(cell_means(df), METRICS, order=order)
     out.mkdir(parents=True, exist_ok=True)
-    files = [out / "copeland.csv", out / "copeland_pairs.csv", out / "copeland.md", out / "copeland.png"]
+    files = [out / "copeland.csv", out / "copeland_pairs.csv", out / "copeland.md", out / "copeland.png",
+             out / "copeland-paper.csv"]
     table.to_csv(files[0], index=False)
     pairs.to_csv(files[1])
+    paper.to_csv(files[4], index=False)
     headers = ["rank", "candidate", "score", "wins", "losses", "ties"]
-    rows = [[str(r["rank"]), r["selector"], str(r["score"]), str(r["wins"]), str(r["losses"]),
-             str(r["ties"])] for _, r in table.iterrows()]
     cells = df.groupby(["size", "obstacle_prob", "agents"]).ngroups
-    files[2].write_text(f"# {title}\n\n{cells} cells x 5 metrics, every pair of candidates; "
-                        "a better mean scores +1, a worse one -1.\n\n" + to_markdown(headers, rows))
+    files[2].write_text(
+        f"# {title}\n\n**Default (noise-aware):** {cells} cells x {len(metrics)} metrics "
+        f"({', '.join(metrics)}), every pair of candidates; the better mean scores +1 and the worse "
+        f"-1 only where their runs differ significantly (two-sided Mann-Whitney U test, "
+        f"{ALPHA:.0%} level), otherwise 0.\n\n" + to_markdown(headers, _rows(table))
+        + f"\n**The paper's strict definition:** {cells} cells x {len(METRICS)} metrics "
+        f"({', '.join(METRICS)}); any better mean scores +1, a worse one -1.\n\n"
+        + to_markdown(headers, _rows(paper)))
     in_order = table.set_index("selector").loc[list(pairs.index)].reset_index()
     figures.copeland_figure(in_order, files[3], title)
     return table, pairs, files
 
 
-def run_tune(spec: SweepSpec, out: Path | str, registry: Registry | None = None, **sweep_kwargs) -> TuneResult:
-    """Sweep ``spec`` (every parameter value a variant) into ``out``, then compare the candidates.
+def run_tune(spec: SweepSpec, out: Path | str, registry: Registry | None = None,
+             metrics=RANKING_METRICS, **sweep_kwargs) -> TuneResult:
+    """Sweep ``spec`` (every parameter value a variant) into ``out``, then compare the candidates
+    (:func:`copeland_of`; ``metrics`` those of the default comparison).
 
     :raises ExploreError: fewer than two candidates, or any bad input :func:`run_sweep` rejects.
     """
@@ -67,11 +91,13 @@ def run_tune(spec: SweepSpec, out: Path | str, registry: Registry | None = None,
     spec = replace(spec, label_params=True)
     if not spec.params:
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
+    metrics = check_metrics(metrics)
     plan = resolve(spec, registry)
     if len(plan.variants) < 2:
         raise ExploreError("tune needs at least two candidate values to compare")
     result = run_sweep(spec, out, registry=registry, **sweep_kwargs)
     df = load_runs(out, result.plan)
     title = "Copeland: " + ", ".join(f"{n}={','.join(v)}" for n, v in spec.params)
-    table, pairs, files = copeland_of(df, Path(out) / TUNE_DIR, title, result.plan.variants)
-    return TuneResult(result, table, pairs, files)
+    table, pairs, files = copeland_of(df, Path(out) / TUNE_DIR, title, result.plan.variants, metrics)
+    paper = pd.read_csv(files[4])
+    return TuneResult(result, table, pairs, files, paper)
