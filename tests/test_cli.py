@@ -23,12 +23,18 @@ def invoke(*args):
 def test_run_json_has_the_contract_keys():
     r = invoke("run", "--selector", "nf", "--partitioner", "voronoi", "--comm", "broadcast",
                "--agents", "3", "--size", "15", "--obstacle-prob", "0.85", "--seed", "1",
-               "--view-range", "2", "--json")
+               "--view-range", "3", "--json")
     assert r.exit_code == 0, r.output
     row = json.loads(r.stdout)
     assert REQUIRED <= set(row)
     assert row["agents"] == 3 and row["rows"] == 15 and row["seed"] == 1 and row["selector"] == "nf"
     assert row["completed"] is True and row["map_quality"] == 1.0
+    # --view-range reaches the engine: the same run with the default range 2 is another run
+    assert row["view_range"] == 3
+    default = json.loads(invoke("run", "--selector", "nf", "--agents", "3", "--size", "15", "--seed", "1",
+                                "--json").stdout)
+    assert default["view_range"] == 2
+    assert row["coverage_curve"][0] > default["coverage_curve"][0]  # sees further after round 1
 
 
 def test_run_summary_is_readable():

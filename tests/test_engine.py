@@ -46,9 +46,46 @@ def test_two_agents_never_share_a_cell_in_a_corridor():
         #.....#
         #######
     """)
+    seen = []
+
+    def on_step(engine, i, moved):
+        pos = engine.s.pos[0]
+        seen.append(tuple(map(tuple, pos.tolist())))
+        assert tuple(pos[0]) != tuple(pos[1]), f"agents share {tuple(pos[0])} after agent {i}'s step"
+
     cfg = ExperimentConfig(selector="nf", agents=2)
-    row = run_batch(cfg, [0], maze_factory=lambda s: (g, np.array([[1, 1], [1, 2]])))[0]
-    assert row["completed"]
+    row = run_batch(cfg, [0], maze_factory=lambda s: (g, np.array([[1, 1], [1, 2]])), on_step=on_step)[0]
+    assert row["completed"] and len(seen) == 2 * row["rounds"]
+
+
+def test_a_step_onto_another_agent_is_refused(registry):
+    """A move selector that always steps onto the other agent: the engine refuses every such
+    step, so neither agent ever moves and the run ends after its first idle round."""
+    from mazex.core import GoalSelector
+    from mazex.core.plugins import Entry
+
+    class Chaser(GoalSelector):
+        name = "chaser"
+        mode = "move"
+
+        def next_cells(self, ctx):
+            return ctx.pos[:, 1 - ctx.agent].copy()  # the neighbour's cell
+
+    g = grid_from("""
+        #######
+        #.....#
+        #######
+    """)
+    positions = []
+    registry.entries["selector"]["chaser"] = Entry("selector", "chaser", Chaser, "test", "0")
+    try:
+        row = run_batch(ExperimentConfig(selector="chaser", agents=2), [0], registry=registry,
+                        maze_factory=lambda s: (g, np.array([[1, 2], [1, 3]])),
+                        on_step=lambda e, i, moved: positions.append(e.s.pos[0].tolist()))[0]
+    finally:
+        del registry.entries["selector"]["chaser"]
+    assert positions and all(p == [[1, 2], [1, 3]] for p in positions)
+    assert row["exploration_cost"] == 0 and row["rounds"] == 1
 
 
 def test_round_cap_reports_incomplete():

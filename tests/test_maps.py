@@ -226,7 +226,14 @@ def test_explore_run_with_fixed_starts_and_summary():
     r = invoke("run", "--map", EXAMPLES / "office.yaml", "--selector", "nf", "--agents", "2",
                "--starts", "3,3;21,4", "--round-cap", "3")
     assert r.exit_code == 0, r.output
-    assert "map office.yaml (28x38)" in r.stdout and "rounds" in r.stdout
+    assert "map office.yaml (28x38)" in r.stdout
+    lines = dict(line.split(None, 1) for line in r.stdout.splitlines()[1:])
+    assert lines["rounds"].strip() == "3" and lines["completed"].strip() == "False"  # stopped at the cap
+    again = invoke("run", "--map", EXAMPLES / "office.yaml", "--selector", "nf", "--agents", "2",
+                   "--starts", "3,3;21,4", "--round-cap", "3", "--json")
+    row = json.loads(again.stdout)
+    assert row["rounds"] == 3 and len(row["coverage_curve"]) == 3 and not row["completed"]
+    assert row["exploration_cost"] <= 2 * 3  # two agents, at most one move a round each
 
 
 def test_gif_has_one_frame_per_round_plus_the_start(tmp_path):
