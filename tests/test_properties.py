@@ -1,0 +1,118 @@
+"""Property tests (issue 13, item 4) with Hypothesis over generated mazes, random maps and random
+plugin combinations: the engine invariants of ``tests/invariants.py`` after every step and round,
+batch independence, and the fused path equal to the step-by-step path for every built-in.
+
+The default profile runs ``examples(n)`` = n examples a test (derandomized);
+``MAZEX_HYPOTHESIS_PROFILE=long`` runs 20 times as many, freshly drawn."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from conftest import examples
+from invariants import InvariantChecker, strip_timing
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
+from mazex.core.maps import largest_component, map_factory
+from test_fused import _pair
+
+SELECTORS = ("nf", "cu-mnm", "cu-jgr", "cu-bso", "hedac", "cu-lvp")
+SEEDS = st.integers(0, 2**32 - 1)
+
+
+@st.composite
+def configs(draw, max_agents=6):
+    """A random plugin combination with random parameters and model options."""
+    selector = draw(st.sampled_from(SELECTORS))
+    params = {}
+    if draw(st.booleans()):
+        params["tie_order"] = draw(st.sampled_from(["set", "row-major"]))
+    if selector in ("cu-lvp", "cu-jgr") and draw(st.booleans()):
+        params["lambda"] = str(draw(st.sampled_from([0, 0.2, 0.5, 1, 1.5])))
+    if selector == "cu-mnm" and draw(st.booleans()):
+        params["path_order"] = draw(st.sampled_from(["random", "durl", "ulrd"]))
+    if selector == "hedac" and draw(st.booleans()):
+        params["iterations"] = str(draw(st.integers(5, 60)))
+    options = ModelOptions(view_range=draw(st.integers(1, 3)),
+                           revisit_limit=draw(st.sampled_from([None, 0, 2, 4])),
+                           stop_when_idle=draw(st.booleans()),
+                           round_cap=draw(st.sampled_from([None, None, 30])))
+    return ExperimentConfig(selector=selector, partitioner=draw(st.sampled_from(["voronoi", "none"])),
+                            comm="broadcast", comm_params={"range": draw(st.integers(0, 8))},
+                            agents=draw(st.integers(1, max_agents)), size=draw(st.integers(5, 17)),
+                            obstacle_prob=draw(st.sampled_from([0.0, 0.15, 0.5, 0.85, 1.0])),
+                            selector_params=params, options=options)
+
+
+@st.composite
+def random_maps(draw):
+    """A random grid (walls with a random density, a walled border) with room for 1-4 agents."""
+    h, w = draw(st.integers(3, 12)), draw(st.integers(3, 12))
+    density = draw(st.sampled_from([0.0, 0.2, 0.4]))
+    cells = draw(st.lists(st.floats(0, 1), min_size=h * w, max_size=h * w))
+    grid = np.pad((np.array(cells).reshape(h, w) < density).astype(np.int8), 1, constant_values=1)
+    room = int(largest_component(grid).sum())
+    return grid, draw(st.integers(1, max(1, min(4, room))))
+
+
+def check_invariants(config, seeds, factory=None):
+    chk = InvariantChecker()
+    rows = run_batch(config, seeds, maze_factory=factory, on_step=chk.on_step, on_round=chk.on_round)
+    assert chk.rounds_seen == max(r["rounds"] for r in rows) + 1
+    cap = config.options.round_cap
+    for r in rows:
+        assert r["rounds"] >= 1 and len(r["coverage_curve"]) == r["rounds"]
+        assert cap is None or r["rounds"] <= cap
+        assert r["exploration_cost"] == sum(r["agent_distance"])
+        assert all(x <= y for x, y in zip(r["coverage_curve"], r["coverage_curve"][1:]))
+        if r["completed"]:
+            assert r["map_quality"] == 1.0 and r["coverage_curve"][-1] == 1.0
+        if config.agents == 1:
+            assert r["comm_cost_bits"] == 0
+    return rows
+
+
+def check_batch_independence(config, seeds, factory=None):
+    together = [strip_timing(r) for r in run_batch(config, seeds, maze_factory=factory)]
+    alone = [strip_timing(run_batch(config, [s], maze_factory=factory)[0]) for s in seeds]
+    assert together == alone
+
+
+def fits(config) -> bool:
+    rows = 2 * (config.size // 2) + 1
+    return config.agents <= (rows - 2) ** 2
+
+
+@settings(max_examples=examples(20))
+@given(configs(), st.lists(SEEDS, min_size=1, max_size=3, unique=True))
+def test_generated_mazes_keep_the_invariants(config, seeds):
+    if not fits(config):
+        return
+    rows = check_invariants(config, seeds)
+    if config.options.round_cap is None and config.options.view_range >= 2:
+        # generated mazes are explored fully with the paper's sensor range (with range 1 a run
+        # can end idle with cells left: the SPEC's stop rule, not a fault)
+        assert all(r["completed"] for r in rows), [r["seed"] for r in rows if not r["completed"]]
+
+
+@settings(max_examples=examples(20))
+@given(configs(), st.lists(SEEDS, min_size=2, max_size=3, unique=True))
+def test_generated_mazes_fused_equals_step_and_batches_are_independent(config, seeds):
+    if not fits(config):
+        return
+    fused, plain = _pair(config, seeds)
+    assert fused == plain
+    check_batch_independence(config, seeds)
+
+
+@settings(max_examples=examples(25))
+@given(random_maps(), configs(max_agents=4), st.lists(SEEDS, min_size=2, max_size=3, unique=True))
+def test_random_maps_keep_the_invariants_and_both_paths_agree(grid_agents, config, seeds):
+    grid, agents = grid_agents
+    from dataclasses import replace
+
+    config = replace(config, agents=agents, size=max(grid.shape))
+    factory = map_factory(grid, agents)
+    check_invariants(config, seeds, factory)
+    fused, plain = _pair(config, seeds, maze_factory=factory)
+    assert fused == plain
+    check_batch_independence(config, seeds, factory)
