@@ -359,33 +359,53 @@ TUNE = ["tune", "--selector", "cu-lvp", "--param", "lambda=0,0.8", "--size", "9"
         "--obstacle-prob", "0.85", "--reps", "2", "--workers", "1"]
 
 
+def copeland_by_hand(df, metrics):
+    """lambda=0's Copeland score against lambda=0.8: +1 per (agents, metric) with a better mean."""
+    means = df.groupby(["agents", "param_lambda"])[metrics].mean()
+    score = 0
+    for a in sorted(df["agents"].unique()):
+        for m in metrics:
+            x, y = means.loc[(a, 0.0), m], means.loc[(a, 0.8), m]
+            if x != y:
+                score += 1 if ((x > y) == (m == "exploration_efficiency")) else -1
+    return score
+
+
+FOUR = ["rounds", "exploration_cost", "exploration_efficiency", "comm_cost_bits"]
+
+
 def test_tune_sweeps_values_and_ranks_them_by_copeland(tmp_path):
     out = tmp_path / "tune"
     r = runner.invoke(app, [*TUNE, "--out", str(out)])
     assert r.exit_code == 0, r.output
-    assert "significant differences only" in r.stdout and "the paper's strict definition" in r.stdout
+    assert "the paper's strict definition" in r.stdout
     df = pd.read_parquet(out)  # the _tune folder is not part of the dataset
     assert len(df) == 8 and set(df["param_lambda"]) == {0.0, 0.8}
     table = pd.read_csv(out / "_tune" / "copeland.csv").set_index("selector")
     assert set(table.index) == {"cu-lvp[lambda=0]", "cu-lvp[lambda=0.8]"}
-    # 2 runs a side can never differ at 5% (Mann-Whitney's smallest two-sided p is 1/3): all ties
-    assert table["ties"].to_dict() == {"cu-lvp[lambda=0]": 8, "cu-lvp[lambda=0.8]": 8}
-    assert (table["score"] == 0).all()
-    # the paper's strict definition: the better mean of each (agents, metric) scores, by hand
+    # the default: the four metrics without the wall-clock time, the better mean scores
+    score = copeland_by_hand(df, FOUR)
+    assert table.loc["cu-lvp[lambda=0]", "score"] == score
+    assert table.loc["cu-lvp[lambda=0.8]", "score"] == -score
+    assert (table["wins"] + table["losses"] + table["ties"] == 2 * 4).all()
+    # the paper's strict definition: all five metrics, time included
     paper = pd.read_csv(out / "_tune" / "copeland-paper.csv").set_index("selector")
-    means = df.groupby(["agents", "param_lambda"])[["exploration_time", "rounds", "exploration_cost",
-                                                    "exploration_efficiency", "comm_cost_bits"]].mean()
-    score = 0
-    for a in (1, 2):
-        for m in means.columns:
-            x, y = means.loc[(a, 0.0), m], means.loc[(a, 0.8), m]
-            if x != y:
-                score += 1 if ((x > y) == (m == "exploration_efficiency")) else -1
-    assert paper.loc["cu-lvp[lambda=0]", "score"] == score
-    assert paper.loc["cu-lvp[lambda=0.8]", "score"] == -score
+    assert paper.loc["cu-lvp[lambda=0]", "score"] == copeland_by_hand(df, ["exploration_time", *FOUR])
     assert (out / "_tune" / "copeland.png").stat().st_size > 0
     md = (out / "_tune" / "copeland.md").read_text()
-    assert "Default (noise-aware)" in md and "Mann-Whitney U" in md and "strict definition" in md
+    assert "Default (noise-aware; this is copeland.csv)" in md and "strict definition" in md
+
+
+def test_tune_with_a_significance_level(tmp_path):
+    out = tmp_path / "tune"
+    r = runner.invoke(app, [*TUNE, "--alpha", "0.05", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    table = pd.read_csv(out / "_tune" / "copeland.csv").set_index("selector")
+    # 2 runs a side can never differ at 5% (Mann-Whitney's smallest two-sided p is 1/3): all ties
+    assert table["ties"].to_dict() == {"cu-lvp[lambda=0]": 8, "cu-lvp[lambda=0.8]": 8}
+    assert "Mann-Whitney U" in (out / "_tune" / "copeland.md").read_text()
+    bad = runner.invoke(app, [*TUNE, "--alpha", "1.5", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "--alpha must be in (0, 1)" in bad.stderr
 
 
 def test_two_sweeps_of_identical_runs_rank_alike_by_default(tmp_path):

@@ -176,6 +176,9 @@ def tune(
     map_path: MapOpt = None,
     run_timeout: TimeoutOpt = None,
     metrics: MetricsOpt = "rounds,exploration_cost,exploration_efficiency,comm_cost_bits",
+    alpha: Annotated[float, typer.Option(
+        help="also require a significant difference for a win: two-sided Mann-Whitney U at this "
+             "level, e.g. 0.05 (0: means decide, the default)")] = 0.0,
 ) -> None:
     """Sweep a selector's parameter values and rank them by the Copeland method (in DIR/_tune/)."""
     from mazex.core.study.tune import run_tune
@@ -188,10 +191,11 @@ def tune(
     from mazex.core.study.stats import check_metrics
 
     result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk,
-                      run_timeout=run_timeout, metrics=check_metrics(metrics))
+                      run_timeout=run_timeout, metrics=check_metrics(metrics), alpha=alpha or None)
     best, strict = result.table.iloc[0], result.paper.iloc[0]
-    typer.echo(f"copeland: best {best['selector']} (score {best['score']}; significant differences "
-               f"only, {metrics}) -> {out / '_tune' / 'copeland.csv'}")
+    rule = f"; significant at {alpha:g} only" if alpha else ""
+    typer.echo(f"copeland: best {best['selector']} (score {best['score']}; {metrics}{rule}) -> "
+               f"{out / '_tune' / 'copeland.csv'}")
     typer.echo(f"copeland (the paper's strict definition, all five metrics): best {strict['selector']} "
                f"(score {strict['score']}) -> {out / '_tune' / 'copeland-paper.csv'}")
     _report_failures(result.sweep)

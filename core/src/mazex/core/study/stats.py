@@ -18,13 +18,14 @@ Conventions (documented in the README):
   means, the better mean scores +1 and the other -1 (equal means: 0 each). Candidates are ranked by
   total (rank 1 = best; equal totals share the better rank).
 
-Noise-aware rankings (the defaults of ``explore report`` and ``explore tune``):
-
-- both leave ``exploration_time`` out (:data:`RANKING_METRICS`): it is wall-clock time of runs
-  that take milliseconds, so its differences between candidates are mostly the machine's load;
-- Copeland also counts a comparison as a win only when the two candidates' runs in that cell
-  differ significantly: a two-sided Mann-Whitney U test at the 5% level (:data:`ALPHA`) on the
-  per-run values; otherwise it is a tie. Two sweeps of identical runs then rank identically.
+Noise-aware rankings (the defaults of ``explore report`` and ``explore tune``) leave the
+wall-clock ``exploration_time`` out (:data:`RANKING_METRICS`): runs take milliseconds, so its
+differences between candidates are mostly the machine's load, and two sweeps of identical runs
+would rank differently. The other four metrics are deterministic functions of the runs (common
+random numbers), so identical sweeps rank identically. Optionally (``alpha``, ``explore tune
+--alpha 0.05``) Copeland also counts a comparison as a win only when the two candidates' runs in
+that cell differ significantly: a two-sided Mann-Whitney U test at level ``alpha`` on the per-run
+values; otherwise it is a tie.
 
 The paper's strict definitions (all five metrics, any difference of means decides) are written
 beside them (``*-paper`` files).
@@ -43,7 +44,7 @@ import pandas as pd
 from mazex.core.errors import ExploreError
 from mazex.core.study.plan import HIGHER_IS_BETTER, METRICS, PAPER_SELECTORS, RANKING_METRICS
 
-#: the significance level of the noise-aware Copeland comparison (two-sided Mann-Whitney U)
+#: the usual significance level of the optional Mann-Whitney U condition of Copeland
 ALPHA = 0.05
 
 CELL = ["size", "obstacle_prob", "agents"]
