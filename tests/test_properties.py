@@ -6,6 +6,7 @@ The default profile runs ``examples(n)`` = n examples a test (derandomized);
 ``MAZEX_HYPOTHESIS_PROFILE=long`` runs 20 times as many, freshly drawn."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -20,9 +21,8 @@ SEEDS = st.integers(0, 2**32 - 1)
 
 
 @st.composite
-def configs(draw, max_agents=6):
-    """A random plugin combination with random parameters and model options."""
-    selector = draw(st.sampled_from(SELECTORS))
+def configs(draw, selector, max_agents=6):
+    """A random plugin combination around ``selector``, with random parameters and options."""
     params = {}
     if draw(st.booleans()):
         params["tie_order"] = draw(st.sampled_from(["set", "row-major"]))
@@ -82,9 +82,12 @@ def fits(config) -> bool:
     return config.agents <= (rows - 2) ** 2
 
 
-@settings(max_examples=examples(20))
-@given(configs(), st.lists(SEEDS, min_size=1, max_size=3, unique=True))
-def test_generated_mazes_keep_the_invariants(config, seeds):
+@pytest.mark.parametrize("selector", SELECTORS)
+@settings(max_examples=examples(4))
+@given(data=st.data())
+def test_generated_mazes_keep_the_invariants(selector, data):
+    config = data.draw(configs(selector))
+    seeds = data.draw(st.lists(SEEDS, min_size=1, max_size=3, unique=True))
     if not fits(config):
         return
     rows = check_invariants(config, seeds)
@@ -94,9 +97,12 @@ def test_generated_mazes_keep_the_invariants(config, seeds):
         assert all(r["completed"] for r in rows), [r["seed"] for r in rows if not r["completed"]]
 
 
-@settings(max_examples=examples(20))
-@given(configs(), st.lists(SEEDS, min_size=2, max_size=3, unique=True))
-def test_generated_mazes_fused_equals_step_and_batches_are_independent(config, seeds):
+@pytest.mark.parametrize("selector", SELECTORS)
+@settings(max_examples=examples(5))
+@given(data=st.data())
+def test_generated_mazes_fused_equals_step_and_batches_are_independent(selector, data):
+    config = data.draw(configs(selector))
+    seeds = data.draw(st.lists(SEEDS, min_size=2, max_size=3, unique=True))
     if not fits(config):
         return
     fused, plain = _pair(config, seeds)
@@ -104,12 +110,15 @@ def test_generated_mazes_fused_equals_step_and_batches_are_independent(config, s
     check_batch_independence(config, seeds)
 
 
-@settings(max_examples=examples(25))
-@given(random_maps(), configs(max_agents=4), st.lists(SEEDS, min_size=2, max_size=3, unique=True))
-def test_random_maps_keep_the_invariants_and_both_paths_agree(grid_agents, config, seeds):
-    grid, agents = grid_agents
+@pytest.mark.parametrize("selector", SELECTORS)
+@settings(max_examples=examples(5))
+@given(data=st.data())
+def test_random_maps_keep_the_invariants_and_both_paths_agree(selector, data):
     from dataclasses import replace
 
+    grid, agents = data.draw(random_maps())
+    config = data.draw(configs(selector, max_agents=4))
+    seeds = data.draw(st.lists(SEEDS, min_size=2, max_size=3, unique=True))
     config = replace(config, agents=agents, size=max(grid.shape))
     factory = map_factory(grid, agents)
     check_invariants(config, seeds, factory)

@@ -255,6 +255,14 @@ def bench(
         raise ExploreError(f"--batches needs comma-separated integers, got {batches!r}") from None
     if not sizes or min(sizes) < 1 or size < 3 or repeats < 1:
         raise ExploreError("batch sizes and repeats must be at least 1 and the grid side at least 3")
+    from mazex.core.limits import check_range, memory_limit
+
+    check_range("--size", size, 3, 2001)
+    check_range("--repeats", repeats, 1, 1000)
+    need = max(sizes) * size * size * 64  # the distance and heat grids of the largest batch
+    if need > memory_limit():
+        raise ExploreError(f"a batch of {max(sizes)} grids of {size}x{size} needs about "
+                           f"{need / 2**30:.3g} GiB, more than the limit of {memory_limit() / 2**30:.3g} GiB")
     from mazex.kernels.bench import format_table, kernel_throughput
 
     typer.echo(format_table(kernel_throughput(sizes, size, repeats=repeats)))
