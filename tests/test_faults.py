@@ -289,3 +289,32 @@ def test_a_damaged_chunk_file_is_set_aside_and_run_again(tmp_path, damage, capsy
     assert (out / f".damaged-{victim.name}").exists()
     whole = run_sweep(SMALL_SPEC, tmp_path / "whole", workers=1)
     pd.testing.assert_frame_equal(canonical(pd.read_parquet(out)), canonical(pd.read_parquet(whole.out)))
+
+
+def test_explore_run_has_a_time_limit_too(registry):
+    from typer.testing import CliRunner
+
+    from mazex.cli.app import app
+    from mazex.core.plugins import Entry
+
+    nf = registry.get("selector", "nf").cls
+
+    class Stuck(nf):
+        name = "stuck"
+        aliases = ()
+
+        def select(self, ctx):
+            if (np.asarray(ctx.known) != -1).mean() > 0.5:  # under way: sleeps forever
+                time.sleep(3600)
+            return super().select(ctx)
+
+    registry.entries["selector"]["stuck"] = Entry("selector", "stuck", Stuck, "test", "0")
+    try:
+        t0 = time.monotonic()
+        r = CliRunner().invoke(app, ["run", "--selector", "stuck", "--size", "15", "--agents", "2",
+                                     "--run-timeout", "1.5"])
+        assert time.monotonic() - t0 < 60
+    finally:
+        del registry.entries["selector"]["stuck"]
+    errors = [line for line in r.stderr.splitlines() if not line.startswith("[Taichi]")]
+    assert r.exit_code == 1 and errors == ["error: the run timed out after 1.5 s (--run-timeout)"], r.output

@@ -134,6 +134,8 @@ def run(
     fused: Annotated[bool, typer.Option(
         help="built-in selectors: the whole goal update as one kernel launch a round (same results "
              "as --no-fused, their numpy select per agent)")] = True,
+    run_timeout: Annotated[float, typer.Option(
+        help="stop the run after this many seconds, one line and exit code 1 (0: no limit)")] = 0.0,
 ) -> None:
     """Run one exploration and print its metrics."""
     from mazex.core.limits import SEED_MAX, check_seed
@@ -174,18 +176,29 @@ def run(
             typer.echo(f"note: map {spec.name}: {note}", err=True)
     elif starts is not None:
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
+    if not 0 <= run_timeout < math.inf:
+        raise ExploreError(f"run timeout must be 0 (none) or a positive number of seconds, got {run_timeout}")
+    from mazex.core.study.timeouts import RunTimeout, load_limit, time_limit, timeout_text
+
+    limit = run_timeout or None
     frames = None
     phases: dict | None = {} if profile else None
-    # kernels compiled or loaded first (run_batch would too), to report the seconds it took
-    warm_seconds = load_kernels(config, seed, maze_factory=factory, on_round=animate is not None)
-    if animate is not None:
-        from mazex.core.animate import run_animated
+    try:
+        # kernels compiled or loaded first (run_batch would too), to report the seconds it took
+        with time_limit(load_limit(limit)):
+            warm_seconds = load_kernels(config, seed, maze_factory=factory, on_round=animate is not None)
+        with time_limit(limit):
+            if animate is not None:
+                from mazex.core.animate import run_animated
 
-        row, frames = run_animated(config, seed, animate, maze_factory=factory)
-        rows = [row]
-    else:
-        rows = run_batch(config, list(range(seed, seed + batch)), maze_factory=factory, profile=phases)
-        row = rows[0]
+                row, frames = run_animated(config, seed, animate, maze_factory=factory)
+                rows = [row]
+            else:
+                rows = run_batch(config, list(range(seed, seed + batch)), maze_factory=factory,
+                                 profile=phases)
+                row = rows[0]
+    except RunTimeout:
+        raise PluginError(f"the run {timeout_text(limit)} (--run-timeout)") from None
     if spec is not None:
         for r in rows:
             r["map"] = spec.name
