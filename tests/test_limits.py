@@ -129,3 +129,24 @@ def test_map_files_over_the_byte_limit_are_refused(tmp_path, monkeypatch):
     path.write_text("#####\n#...#\n" * 20 + "#####\n")
     with pytest.raises(ExploreError, match="larger than the limit"):
         maps.load_map(path)
+
+
+def test_a_chunk_too_large_for_memory_is_refused_before_anything_is_written(tmp_path, monkeypatch):
+    per_run = limits.run_bytes(31, 31, 4)
+    monkeypatch.setenv("MAZEX_MEMORY_LIMIT", str(per_run * 10))
+    line = one_line_exit_2(["sweep", "--selector", "nf", "--agents", "4", "--size", "30", "--reps", "20",
+                            "--obstacle-prob", "0.85", "--chunk", "6", "--workers", "2",
+                            "--out", str(tmp_path / "out")], "--chunk 6 on 2 workers (12 runs at once)")
+    assert "needs about" in line and not (tmp_path / "out").exists()
+
+
+def test_automatic_chunks_shrink_to_fit_in_memory(tmp_path, monkeypatch):
+    from mazex.core.study import SweepSpec, run_sweep
+
+    per_run = limits.run_bytes(31, 31, 4)
+    monkeypatch.setenv("MAZEX_MEMORY_LIMIT", str(per_run * 3))
+    spec = SweepSpec(selectors=("nf",), agents=(4,), sizes=(30,), obstacle_probs=(0.85,), reps=40)
+    run_sweep(spec, tmp_path / "s", workers=1)  # the automatic chunk would be 5 runs
+    spans = sorted((int(a), int(b.split(".")[0])) for a, b in
+                   (p.name.rsplit("-", 2)[1:] for p in (tmp_path / "s").glob("part-*")))
+    assert spans[0] == (0, 3) and all(b - a == 3 for a, b in spans[:-1]) and spans[-1] == (39, 40)

@@ -13,7 +13,7 @@ from typing import Any
 import pandas as pd
 
 from mazex.core.errors import ExploreError
-from mazex.core.limits import CHUNK_MAX, check_range
+from mazex.core.limits import CHUNK_MAX, check_memory, check_range, runs_that_fit
 from mazex.core.maze import grid_shape
 from mazex.core.plugins import Registry, default_registry
 from mazex.core.study.executors import ChunkTask, Outcome, make_executor
@@ -76,15 +76,30 @@ def run_limit(plan: Plan, cell: Cell, run_timeout: float | None) -> float | None
     :func:`default_run_timeout` of the cell's grid, agents and round cap."""
     if run_timeout is not None:
         return None if run_timeout == 0 else float(run_timeout)
-    spec = plan.map_spec
-    rows, cols = grid_shape(cell.size) if spec is None else (spec.rows, spec.cols)
+    rows, cols = _grid(plan, cell)
     return default_run_timeout(rows, cols, cell.agents, cell.config(plan.base).options.round_cap)
 
 
+def _grid(plan: Plan, cell: Cell) -> tuple[int, int]:
+    spec = plan.map_spec
+    return grid_shape(cell.size) if spec is None else (spec.rows, spec.cols)
+
+
+def check_chunk_memory(plan: Plan, chunk: int, slots: int) -> None:
+    """Refuse an explicit ``chunk`` whose batches, ``slots`` at once, exceed the memory limit."""
+    for cell in plan.cells:
+        rows, cols = _grid(plan, cell)
+        check_memory(rows, cols, cell.agents, chunk * slots,
+                     what=f"--chunk {chunk} on {slots} worker{'s' if slots > 1 else ''} "
+                          f"({chunk * slots} runs at once)")
+
+
 def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int,
-                run_timeout: float | None = None) -> list[tuple[Cell, str, ChunkTask]]:
+                run_timeout: float | None = None, slots: int = 1,
+                auto: bool = False) -> list[tuple[Cell, str, ChunkTask]]:
     """The missing reps of every cell as chunks, ordered rep block first so that partial results
-    cover every cell early."""
+    cover every cell early. With ``auto``, a cell's chunks are made smaller where ``slots`` batches
+    of ``chunk`` runs would not fit in memory (:func:`mazex.core.limits.runs_that_fit`)."""
     out = []
     reps = plan.spec.reps
     for index, cell in enumerate(plan.cells):
@@ -92,7 +107,8 @@ def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int,
         missing = [r for r in range(reps) if r not in done.get(key, ())]
         config = cell.config(plan.base)
         limit = run_limit(plan, cell, run_timeout)
-        for start, stop in chunk_ranges(missing, chunk):
+        size = min(chunk, runs_that_fit(*_grid(plan, cell), cell.agents, slots)) if auto else chunk
+        for start, stop in chunk_ranges(missing, size):
             rr = tuple(range(start, stop))
             seeds = tuple(rep_seed(plan.base.seed, cell.size, cell.obstacle_prob, cell.agents, r)
                           for r in rr)
@@ -128,6 +144,8 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     runner = make_executor(executor, workers, scheduler, registry)
     for note in (plan.map_spec.notes if plan.map_spec is not None else ()):
         print(f"note: map {plan.map_spec.name}: {note}", file=sys.stderr)
+    if chunk:  # before anything is written (a Dask cluster's slots are known once connected)
+        check_chunk_memory(plan, chunk, runner.slots)
     with Store(out, plan.base, plan.param_types, map_path=plan.map_path) as store:
         done = store.done()
         before = store.part_files()
@@ -138,7 +156,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
         if todo:
             with runner:
                 size = chunk or auto_chunk(todo, runner.slots)
-                work = tasks_to_do(plan, done, size, run_timeout)
+                work = tasks_to_do(plan, done, size, run_timeout, runner.slots, auto=not chunk)
                 by_task = {id(task): (cell, key) for cell, key, task in work}
                 bar = Progress(todo, enabled=progress)
                 try:
