@@ -27,7 +27,10 @@ def configs(draw, selector, max_agents=6):
     if draw(st.booleans()):
         params["tie_order"] = draw(st.sampled_from(["set", "row-major"]))
     if selector in ("cu-lvp", "cu-jgr") and draw(st.booleans()):
-        params["lambda"] = str(draw(st.sampled_from([0, 0.2, 0.5, 1, 1.5])))
+        # cu-jgr: only a score above -1 can win (SPEC 5), so lambda > 1 may leave an agent with no
+        # goal at all and a run incomplete: a property of the model, kept out of these draws
+        top = [1.5] if selector == "cu-lvp" else []
+        params["lambda"] = str(draw(st.sampled_from([0, 0.2, 0.5, 1] + top)))
     if selector == "cu-mnm" and draw(st.booleans()):
         params["path_order"] = draw(st.sampled_from(["random", "durl", "ulrd"]))
     if selector == "hedac" and draw(st.booleans()):
