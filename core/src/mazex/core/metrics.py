@@ -20,6 +20,11 @@ def run_metrics(state, b: int, agents: int, time_formula: str = "paper") -> dict
     Cell counts are over the target area (``state.target``): the interior cells that some agent
     can see, which is the whole interior on generated mazes.
 
+    ``map_quality`` is SPEC 7's ``(known - errors) / cells`` (the paper's ``(M - A(mapError)) / P``)
+    with unknown cells read as walls: an unknown free cell is an error and adds nothing to
+    ``known``, so a run stopped early with many free cells unknown scores below 0 (1.0 once
+    complete).
+
     :param time_formula: ``"paper"``: ``exploration_time`` = mean agent-step time x rounds (the
         paper's equation); ``"total"``: the run's whole compute time.
     """
