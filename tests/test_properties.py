@@ -27,10 +27,11 @@ def configs(draw, selector, max_agents=6):
     if draw(st.booleans()):
         params["tie_order"] = draw(st.sampled_from(["set", "row-major"]))
     if selector in ("cu-lvp", "cu-jgr") and draw(st.booleans()):
-        # cu-jgr: only a score above -1 can win (SPEC 5), so lambda > 1 may leave an agent with no
-        # goal at all and a run incomplete: a property of the model, kept out of these draws
-        top = [1.5] if selector == "cu-lvp" else []
-        params["lambda"] = str(draw(st.sampled_from([0, 0.2, 0.5, 1] + top)))
+        # cu-jgr: only a score above -1 can win (SPEC 5), so with lambda >= 1 the farthest
+        # candidate can score -1 or less and an agent be left with no goal and a run incomplete:
+        # a property of the model, kept out of these draws
+        top = [1, 1.5] if selector == "cu-lvp" else [0.8]
+        params["lambda"] = str(draw(st.sampled_from([0, 0.2, 0.5] + top)))
     if selector == "cu-mnm" and draw(st.booleans()):
         params["path_order"] = draw(st.sampled_from(["random", "durl", "ulrd"]))
     if selector == "hedac" and draw(st.booleans()):
