@@ -318,3 +318,27 @@ def test_explore_run_has_a_time_limit_too(registry):
         del registry.entries["selector"]["stuck"]
     errors = [line for line in r.stderr.splitlines() if not line.startswith("[Taichi]")]
     assert r.exit_code == 1 and errors == ["error: the run timed out after 1.5 s (--run-timeout)"], r.output
+
+
+KILLER = SLEEPY.replace("time.sleep(0.05)", "os.kill(os.getpid(), signal.SIGKILL)").replace(
+    "import time", "import os\nimport signal\nimport time").replace('"sleepy"', '"killer"').replace(
+    "class Sleepy", "class Killer").replace("register(Sleepy)", "register(Killer)")
+
+
+def test_a_run_that_kills_its_worker_is_found_and_recorded(tmp_path):
+    """A plugin that crashes its process (SIGKILL) half-way through some runs: the pool is
+    restarted, the chunks re-run, the guilty runs found by running them alone and recorded as
+    failed; every other run is kept."""
+    site = plugin_site(tmp_path, "killer", KILLER)
+    out = tmp_path / "killer"
+    r = explore("sweep", "--selector", "nf,killer", "--agents", "2", "--size", "15", "--obstacle-prob", "0.85",
+                "--reps", "6", "--chunk", "3", "--workers", "2", "--out", str(out),
+                env=env1(PYTHONPATH=str(site)), timeout=170)
+    hung = hanging_reps(15, 0.85, 2, 6)
+    assert r.returncode == 1, r.stderr
+    df = pd.read_parquet(out)
+    assert len(df) == 12 and not df.duplicated(KEYS).any()
+    bad = df[df["error"].notna()]
+    assert set(bad["selector"]) == {"killer"} and set(bad["rep"]) == hung
+    assert (bad["error"] == "worker process died running it (alone)").all()
+    assert df[df["error"].isna()]["completed"].all()

@@ -163,12 +163,15 @@ def available_cores() -> int:
 class LocalExecutor:
     """A pool of ``workers`` spawned processes (default: one per core).
 
-    A worker that dies (killed, out of memory) breaks the pool: a new pool is started and every
-    chunk that had not come back is run again, so nothing is lost or duplicated. A chunk that was
-    unfinished at ``MAX_ATTEMPTS`` such deaths is recorded as failed (``worker process died``).
+    A worker that dies (killed, out of memory, a crash in a plugin) breaks the pool: a new pool
+    is started and every chunk that had not come back is run again, so nothing is lost or
+    duplicated. A chunk that was unfinished at ``SUSPECT_AFTER`` such deaths has its runs run one
+    at a time, each alone: a run whose worker dies then is the cause, and is recorded as failed
+    (``worker process died running it (alone)``); the chunk's other runs are kept and the sweep
+    goes on.
     """
 
-    MAX_ATTEMPTS = 3
+    SUSPECT_AFTER = 2
 
     def __init__(self, workers: int | None = None):
         self.slots = workers or available_cores()
@@ -195,21 +198,44 @@ class LocalExecutor:
     def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
         from collections import Counter
 
-        pending, attempts = list(tasks), Counter()
+        pending, deaths = list(tasks), Counter()
         while pending:
             unfinished = yield from self._run_pool(pending)
             if not unfinished:
                 return
-            self.restarts += 1
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            self._start()
-            pending = []
+            self._restart()
             for task in unfinished:
-                attempts[id(task)] += 1
-                if attempts[id(task)] >= self.MAX_ATTEMPTS:
-                    yield task, _died(task, attempts[id(task)])
-                else:
-                    pending.append(task)
+                deaths[id(task)] += 1
+            suspects = [t for t in unfinished if deaths[id(t)] >= self.SUSPECT_AFTER]
+            pending = [t for t in unfinished if deaths[id(t)] < self.SUSPECT_AFTER]
+            for task in suspects:
+                yield task, self._alone(task)
+
+    def _alone(self, task: ChunkTask) -> list[Outcome]:
+        """The runs of ``task`` one at a time, each alone in the pool: a worker that dies now died
+        of that run, which is recorded as failed."""
+        from dataclasses import replace
+
+        outcomes: list[Outcome] = []
+        for r, s in zip(task.reps, task.seeds):
+            one = replace(task, reps=(r,), seeds=(s,))
+            run = self._run_pool([one])
+            got: list[Outcome] = []
+            try:
+                while True:
+                    got = next(run)[1]
+            except StopIteration as stop:
+                died = bool(stop.value)
+            if died:
+                self._restart()
+                got = [(r, s, None, "worker process died running it (alone)")]
+            outcomes.extend(got)
+        return outcomes
+
+    def _restart(self) -> None:
+        self.restarts += 1
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._start()
 
     def _run_pool(self, tasks: list[ChunkTask]):
         """Yield the chunks of ``tasks`` as they finish; return those left unfinished when a
@@ -245,11 +271,6 @@ class LocalExecutor:
             else:
                 unfinished.append(task)
         return unfinished
-
-
-def _died(task: ChunkTask, times: int) -> list[Outcome]:
-    text = f"worker process died while running this chunk ({times} times)"
-    return [(r, s, None, text) for r, s in zip(task.reps, task.seeds)]
 
 
 # --------------------------------------------------------------------------- dask
