@@ -413,8 +413,12 @@ def test_two_sweeps_of_identical_runs_rank_alike_by_default(tmp_path):
     change, the paper's strict one (which counts any time difference) does."""
     from mazex.core.study.tune import copeland_of
 
-    out = tmp_path / "tune"
-    assert runner.invoke(app, [*TUNE[:-4], "--reps", "8", "--workers", "1", "--out", str(out)]).exit_code == 0
+    out, again = tmp_path / "tune", tmp_path / "again"
+    for where in (out, again):  # two real sweeps of the same runs
+        assert runner.invoke(app, [*TUNE[:-4], "--reps", "8", "--workers", "1", "--out", str(where)]).exit_code == 0
+    pd.testing.assert_frame_equal(pd.read_csv(out / "_tune" / "copeland.csv"),
+                                  pd.read_csv(again / "_tune" / "copeland.csv"))
+    # and any timing at all: here lambda=0 is twice as fast in one sweep and twice as slow in another
     first = pd.read_parquet(out)
     second = first.copy()
     fast = first["param_lambda"] == 0.0  # another sweep's timing: lambda=0 now looks slower
