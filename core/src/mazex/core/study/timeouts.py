@@ -32,7 +32,7 @@ class RunTimeout(BaseException):
 
 def default_run_timeout(rows: int, cols: int, agents: int, round_cap: int | None = None) -> float:
     """The default limit of one run: ``60 s + 2 ms x agents x round cap`` (the cap defaulting to
-    ``10 * rows * cols``): 6 minutes for 20 agents on the paper's 31x31 grid."""
+    ``10 * rows * cols``): about 7.4 minutes for 20 agents on the paper's 31x31 grid."""
     cap = round_cap or 10 * rows * cols
     return BASE_SECONDS + SECONDS_PER_AGENT_ROUND * agents * cap
 
