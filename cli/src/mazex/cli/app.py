@@ -232,17 +232,24 @@ def run(
     fused: Annotated[bool, typer.Option(
         help="built-in selectors: the whole goal update as one kernel launch a round (same results "
              "as --no-fused, their numpy select per agent)")] = True,
+    run_timeout: Annotated[float, typer.Option(
+        help="stop the run after this many seconds, one line and exit code 1 (0: no limit)")] = 0.0,
     quiet_: QuietOpt = False,
     verbose_: VerboseOpt = False,
 ) -> None:
     """Run one exploration and print its metrics."""
     set_output(quiet_, verbose_)
+    from mazex.core.limits import SEED_MAX, check_seed
+
     if animate is not None:
         from mazex.core.animate import check_gif_path
 
         check_gif_path(animate)
     if batch < 1:
         raise ExploreError(f"batch must be at least 1, got {batch}")
+    check_seed(seed)
+    if seed + batch - 1 > SEED_MAX:
+        raise ExploreError(f"--seed + --batch - 1 must be at most {SEED_MAX}, got {seed + batch - 1}")
     if batch > 1 and not profile:
         raise ExploreError("--batch is for --profile (use `explore sweep` for many runs)")
     if batch > 1 and animate is not None:
@@ -274,20 +281,31 @@ def run(
             note(f"note: map {spec.name}: {text}")
     elif starts is not None:
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
+    if not 0 <= run_timeout < math.inf:
+        raise ExploreError(f"run timeout must be 0 (none) or a positive number of seconds, got {run_timeout}")
+    from mazex.core.study.timeouts import RunTimeout, load_limit, time_limit, timeout_text
+
+    limit = run_timeout or None
     frames = None
     phases: dict | None = {} if profile else None
-    # kernels compiled or loaded first (run_batch would too), to report the seconds it took
-    warm_seconds = load_kernels(config, seed, maze_factory=factory, on_round=animate is not None)
-    if verbose():
-        typer.echo(f"kernels compiled or loaded in {warm_seconds:.2f} s", err=True)
-    if animate is not None:
-        from mazex.core.animate import run_animated
+    try:
+        # kernels compiled or loaded first (run_batch would too), to report the seconds it took
+        with time_limit(load_limit(limit)):
+            warm_seconds = load_kernels(config, seed, maze_factory=factory, on_round=animate is not None)
+        if verbose():
+            typer.echo(f"kernels compiled or loaded in {warm_seconds:.2f} s", err=True)
+        with time_limit(limit):
+            if animate is not None:
+                from mazex.core.animate import run_animated
 
-        row, frames = run_animated(config, seed, animate, maze_factory=factory)
-        rows = [row]
-    else:
-        rows = run_batch(config, list(range(seed, seed + batch)), maze_factory=factory, profile=phases)
-        row = rows[0]
+                row, frames = run_animated(config, seed, animate, maze_factory=factory)
+                rows = [row]
+            else:
+                rows = run_batch(config, list(range(seed, seed + batch)), maze_factory=factory,
+                                 profile=phases)
+                row = rows[0]
+    except RunTimeout:
+        raise PluginError(f"the run {timeout_text(limit)} (--run-timeout)") from None
     if spec is not None:
         for r in rows:
             r["map"] = spec.name
@@ -358,6 +376,14 @@ def bench(
         raise ExploreError(f"--batches needs comma-separated integers, got {batches!r}") from None
     if not sizes or min(sizes) < 1 or size < 3 or repeats < 1:
         raise ExploreError("batch sizes and repeats must be at least 1 and the grid side at least 3")
+    from mazex.core.limits import check_range, memory_limit
+
+    check_range("--size", size, 3, 2001)
+    check_range("--repeats", repeats, 1, 1000)
+    need = max(sizes) * size * size * 64  # the distance and heat grids of the largest batch
+    if need > memory_limit():
+        raise ExploreError(f"a batch of {max(sizes)} grids of {size}x{size} needs about "
+                           f"{need / 2**30:.3g} GiB, more than the limit of {memory_limit() / 2**30:.3g} GiB")
     from mazex.kernels.bench import format_table, kernel_throughput
 
     typer.echo(format_table(kernel_throughput(sizes, size, repeats=repeats)))

@@ -55,8 +55,9 @@ def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, 
     work, and ``--size`` is not used."""
     from mazex.core.study.plan import SweepSpec
 
-    if reps < 1:
-        raise ExploreError(f"reps must be at least 1, got {reps}")
+    from mazex.core.limits import REPS_MAX, check_range
+
+    check_range("reps", reps, 1, REPS_MAX)
     if map_path is not None:
         from mazex.core.maps import load_map
 
@@ -95,6 +96,12 @@ RevisitOpt = Annotated[int, typer.Option(help="anti-revisit threshold; -1 switch
 RoundCapOpt = Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")]
 SizesOpt = Annotated[str, typer.Option(
     help="maze sizes N, comma-separated; N gives a 2*(N//2)+1 square grid (30: 31x31)")]
+MetricsOpt = Annotated[str, typer.Option(
+    help="metrics of the rankings, comma-separated, of exploration_time, rounds, exploration_cost, "
+         "exploration_efficiency, comm_cost_bits (default: all but exploration_time)")]
+TimeoutOpt = Annotated[Optional[float], typer.Option(
+    help="seconds a run may take before it is stopped and recorded as failed (default: 60 + "
+         "0.002 x agents x round cap; 0: no limit)")]
 MapOpt = Annotated[Optional[str], typer.Option(
     "--map", help="run every cell on this map file (.map, .yaml, .txt, .png) with random starts "
                   "per seed; --size is not used, --obstacle-prob takes at most one value")]
@@ -132,6 +139,7 @@ def sweep(
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
+    run_timeout: TimeoutOpt = None,
     quiet_: QuietOpt = False,
     verbose_: VerboseOpt = False,
 ) -> None:
@@ -145,7 +153,7 @@ def sweep(
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
                  map_path, revisit_limit, round_cap)
     _report_failures(run_sweep(spec, out, executor=executor, workers=workers, scheduler=scheduler,
-                               chunk=chunk, **_progress()))
+                               chunk=chunk, run_timeout=run_timeout, **_progress()))
 
 
 @app.command()
@@ -157,6 +165,7 @@ def report(
     animate: Annotated[bool, typer.Option(help="animate every method on one maze (needs mazex.core.animate)")] = True,
     formats: Annotated[str, typer.Option(
         "--format", help="figure formats, comma-separated: png, pdf, svg (index.html shows png or svg)")] = "png",
+    metrics: MetricsOpt = "rounds,exploration_cost,exploration_efficiency,comm_cost_bits",
     quiet_: QuietOpt = False,
     verbose_: VerboseOpt = False,
 ) -> None:
@@ -170,7 +179,7 @@ def report(
 
     _check_out(out)
     result = make_report(dataset, out, baseline=baseline, animate=animate,
-                         formats=split_list("--format", formats))
+                         formats=split_list("--format", formats), metrics=metrics)
     typer.echo(f"report: {result.runs} runs ({result.failed} failed) -> {out / 'index.html'}")
 
 
@@ -194,6 +203,11 @@ def tune(
     workers: WorkersOpt = 0,
     chunk: ChunkOpt = 0,
     map_path: MapOpt = None,
+    run_timeout: TimeoutOpt = None,
+    metrics: MetricsOpt = "rounds,exploration_cost,exploration_efficiency,comm_cost_bits",
+    alpha: Annotated[float, typer.Option(
+        help="also require a significant difference for a win: two-sided Mann-Whitney U at this "
+             "level, e.g. 0.05 (0: means decide, the default)")] = 0.0,
     quiet_: QuietOpt = False,
     verbose_: VerboseOpt = False,
 ) -> None:
@@ -209,9 +223,15 @@ def tune(
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
                  map_path, revisit_limit, round_cap)
+    from mazex.core.study.stats import check_metrics
+
     result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk,
+                      run_timeout=run_timeout, metrics=check_metrics(metrics), alpha=alpha or None,
                       **_progress())
-    best = result.table.iloc[0]
-    typer.echo(f"copeland: best {best['selector']} (score {best['score']}) -> "
+    best, strict = result.table.iloc[0], result.paper.iloc[0]
+    rule = f"; significant at {alpha:g} only" if alpha else ""
+    typer.echo(f"copeland: best {best['selector']} (score {best['score']}; {metrics}{rule}) -> "
                f"{out / '_tune' / 'copeland.csv'}")
+    typer.echo(f"copeland (the paper's strict definition, all five metrics): best {strict['selector']} "
+               f"(score {strict['score']}) -> {out / '_tune' / 'copeland-paper.csv'}")
     _report_failures(result.sweep)

@@ -21,8 +21,10 @@ from dataclasses import dataclass
 from typing import Iterable, Iterator
 
 from mazex.core.errors import ExploreError, PluginError
-from mazex.core.experiment import ExperimentConfig, run_batch
+from mazex.core.experiment import ExperimentConfig, load_kernels, run_batch
+from mazex.core.limits import WORKERS_MAX, check_range
 from mazex.core.plugins import Registry
+from mazex.core.study.timeouts import RunTimeout, load_limit, time_limit, timeout_text
 
 
 class SweepError(PluginError):
@@ -45,6 +47,7 @@ class ChunkTask:
     seeds: tuple[int, ...]
     map_path: str | None = None
     map_digest: str | None = None
+    timeout: float | None = None  # seconds a run may take (see mazex.core.study.timeouts)
 
     @property
     def start(self) -> int:
@@ -78,21 +81,34 @@ def _chunk_map(task: ChunkTask):
 
 
 def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome]:
-    """Run a chunk as one batch. If the batch raises :class:`PluginError`, run its seeds one by
-    one so that only the failing runs are recorded as failed (with the error text)."""
+    """Run a chunk as one batch. If the batch raises :class:`PluginError` or goes past
+    ``task.timeout``, run its seeds one by one, each under the limit, so that only the failing
+    runs are recorded as failed (with the error text, or ``timed out after N s``); the others
+    are the same runs as in the batch (results never depend on the batch). The kernels are
+    loaded first (one round of the first seed) under :func:`load_limit`, outside the runs' limit."""
     factory, map_name = _chunk_map(task)
 
     def batch(seeds: list[int]) -> list[dict]:
-        rows = run_batch(task.config, seeds, registry=registry, maze_factory=factory)
+        with time_limit(task.timeout):
+            rows = run_batch(task.config, seeds, registry=registry, maze_factory=factory)
         if map_name is not None:
             for row in rows:
                 row["map"] = map_name
         return rows
 
+    loading = load_limit(task.timeout)
+    try:  # the kernels' loading is not a run's time: it has its own, longer limit
+        with time_limit(loading):
+            load_kernels(task.config, task.seeds[0], registry, factory)
+    except PluginError:
+        pass  # the runs below record it
+    except RunTimeout:
+        text = f"timed out after {loading:g} s in its first round (the kernels' loading)"
+        return [(r, s, None, text) for r, s in zip(task.reps, task.seeds)]
     try:
         rows = batch(list(task.seeds))
         return [(r, s, row, None) for r, s, row in zip(task.reps, task.seeds, rows)]
-    except PluginError:
+    except (PluginError, RunTimeout):
         pass  # isolate the failing runs below
     out: list[Outcome] = []
     for r, s in zip(task.reps, task.seeds):
@@ -100,6 +116,8 @@ def run_chunk(task: ChunkTask, registry: Registry | None = None) -> list[Outcome
             out.append((r, s, batch([s])[0], None))
         except PluginError as exc:
             out.append((r, s, None, _one_line(exc)))
+        except RunTimeout:
+            out.append((r, s, None, timeout_text(task.timeout)))
     return out
 
 
@@ -172,19 +190,33 @@ def _main_script_hidden():
 
 
 class LocalExecutor:
-    """A pool of ``workers`` spawned processes (default: one per core)."""
+    """A pool of ``workers`` spawned processes (default: one per core).
+
+    A worker that dies (killed, out of memory, a crash in a plugin) breaks the pool: a new pool
+    is started and every chunk that had not come back is run again, so nothing is lost or
+    duplicated. A chunk that was unfinished at ``SUSPECT_AFTER`` such deaths has its runs run one
+    at a time, each alone: a run whose worker dies then is the cause, and is recorded as failed
+    (``worker process died running it (alone)``); the chunk's other runs are kept and the sweep
+    goes on.
+    """
+
+    SUSPECT_AFTER = 2
 
     def __init__(self, workers: int | None = None):
         self.slots = workers or available_cores()
         self._pool = None
+        self.restarts = 0
 
-    def __enter__(self):
+    def _start(self):
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         self._pool = ProcessPoolExecutor(max_workers=self.slots,
                                          mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_worker_init, initargs=(os.getpid(),))
+
+    def __enter__(self):
+        self._start()
         return self
 
     def __exit__(self, exc_type, *exc):
@@ -196,24 +228,82 @@ class LocalExecutor:
             self._pool = None
 
     def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
+        from collections import Counter
+
+        pending, deaths = list(tasks), Counter()
+        while pending:
+            unfinished = yield from self._run_pool(pending)
+            if not unfinished:
+                return
+            self._restart()
+            for task in unfinished:
+                deaths[id(task)] += 1
+            suspects = [t for t in unfinished if deaths[id(t)] >= self.SUSPECT_AFTER]
+            pending = [t for t in unfinished if deaths[id(t)] < self.SUSPECT_AFTER]
+            for task in suspects:
+                yield task, self._alone(task)
+
+    def _alone(self, task: ChunkTask) -> list[Outcome]:
+        """The runs of ``task`` one at a time, each alone in the pool: a worker that dies now died
+        of that run, which is recorded as failed."""
+        from dataclasses import replace
+
+        outcomes: list[Outcome] = []
+        for r, s in zip(task.reps, task.seeds):
+            one = replace(task, reps=(r,), seeds=(s,))
+            run = self._run_pool([one])
+            got: list[Outcome] = []
+            try:
+                while True:
+                    got = next(run)[1]
+            except StopIteration as stop:
+                died = bool(stop.value)
+            if died:
+                self._restart()
+                got = [(r, s, None, "worker process died running it (alone)")]
+            outcomes.extend(got)
+        return outcomes
+
+    def _restart(self) -> None:
+        self.restarts += 1
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._start()
+
+    def _run_pool(self, tasks: list[ChunkTask]):
+        """Yield the chunks of ``tasks`` as they finish; return those left unfinished when a
+        worker died (an empty list when all finished)."""
         from concurrent.futures import as_completed
         from concurrent.futures.process import BrokenProcessPool
 
         with _main_script_hidden():  # the workers start during the submissions
             futures = {self._pool.submit(run_chunk, t): t for t in tasks}
+        finished = set()
         for fut in as_completed(futures):
             task = futures[fut]
             try:
-                yield task, fut.result()
-            except BrokenProcessPool as exc:
-                raise SweepError(f"a worker process died ({_one_line(exc)}); finished chunks are "
-                                 "kept, run the same command again to resume") from exc
+                outcomes = fut.result()
+            except BrokenProcessPool:
+                break
             except ExploreError:
                 raise
             except Exception as exc:
                 raise SweepError(f"chunk of {task.config.selector}, {task.config.agents} agents, "
                                  f"reps {task.start}-{task.stop - 1} raised "
                                  f"{type(exc).__name__}: {_one_line(exc)}") from exc
+            finished.add(fut)
+            yield task, outcomes
+        else:
+            return []
+        # the pool broke: keep what came back before it did, hand back the rest
+        unfinished = []
+        for fut, task in futures.items():
+            if fut in finished:
+                continue
+            if fut.done() and not fut.cancelled() and fut.exception() is None:
+                yield task, fut.result()
+            else:
+                unfinished.append(task)
+        return unfinished
 
 
 # --------------------------------------------------------------------------- dask
@@ -286,8 +376,8 @@ def make_executor(kind: str = "local", workers: int | None = None, scheduler: st
     if kind == "local":
         if scheduler:
             raise ExploreError("--scheduler is only for --executor dask")
-        if workers is not None and workers < 0:
-            raise ExploreError(f"workers must be at least 0, got {workers}")
+        if workers is not None:
+            check_range("workers", workers, 0, WORKERS_MAX)
         if workers == 1:
             return InProcessExecutor(registry)
         return LocalExecutor(workers or None)

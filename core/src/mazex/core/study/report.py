@@ -7,7 +7,9 @@ Files written to the report directory:
 - ``metrics.png`` (``metrics-size<N>.png`` per size when there are several): the paper's figure;
   with ``formats``, also (or instead) ``.pdf`` / ``.svg``.
 - ``composite.csv`` / ``composite.md`` / ``composite.png`` (``composite-size<N>.png`` per size):
-  the composite index (SPEC section 8).
+  the composite index (SPEC section 8), by default without the wall-clock exploration time
+  (``metrics``); ``composite-paper.csv`` / ``.md``: the paper's strict definition over all five
+  metrics.
 - ``paired.csv`` / ``paired.md``: every method against the baseline on the identical mazes.
 - ``anim-<selector>.gif``: one animation per method on the same maze, when ``mazex.core.animate``
   is installed.
@@ -28,9 +30,9 @@ import pandas as pd
 from mazex.core.engine import ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.experiment import ExperimentConfig
-from mazex.core.study.plan import METRICS
-from mazex.core.study.stats import (cell_means, composite_index, method_order, ok_runs, paired,
-                                    summarize, with_methods)
+from mazex.core.study.plan import METRICS, RANKING_METRICS
+from mazex.core.study.stats import (cell_means, check_metrics, composite_index, method_order, ok_runs,
+                                    paired, summarize, with_methods)
 from mazex.core.study.store import check_out_dir
 from mazex.core.study.sweep import load_runs
 
@@ -85,11 +87,11 @@ def summary_table(summary: pd.DataFrame, methods: list[str]) -> tuple[list[str],
     return headers, rows
 
 
-def composite_table(comp: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+def composite_table(comp: pd.DataFrame, metrics=METRICS) -> tuple[list[str], list[list[str]]]:
     headers = ["size", "obstacle_prob", "agents", "selector", "score"] + \
-        [f"rank {SHORT[m]}" for m in METRICS]
+        [f"rank {SHORT[m]}" for m in metrics]
     rows = [[str(r["size"]), f"{r['obstacle_prob']:g}", str(r["agents"]), r["selector"],
-             _num(float(r["score"]))] + [_num(float(r[f"rank_{m}"])) for m in METRICS]
+             _num(float(r["score"]))] + [_num(float(r[f"rank_{m}"])) for m in metrics]
             for _, r in comp.iterrows()]
     return headers, rows
 
@@ -236,13 +238,16 @@ details{margin-bottom:1em}"""
 
 
 def make_report(dataset: Path | str, out: Path | str, baseline: str | None = None,
-                animate: bool = True, formats=("png",)) -> ReportResult:
+                animate: bool = True, formats=("png",), metrics=RANKING_METRICS) -> ReportResult:
     """Write the report of the sweep dataset ``dataset`` into the directory ``out``.
 
     :param baseline: the method of the paired comparisons (default: ``nf`` when present, else the
         paired comparisons are skipped).
     :param animate: make the animations when ``mazex.core.animate`` exists.
     :param formats: figure formats (``png``, ``pdf``, ``svg``); every figure is written in each.
+    :param metrics: the metrics of the composite index (default: the paper's five but the
+        wall-clock exploration time, :data:`RANKING_METRICS`); the paper's strict index over all
+        five is written beside it as ``composite-paper.csv`` / ``.md``.
     :raises ExploreError: no dataset, ``out`` is a file, ``baseline`` not in the dataset.
     """
     from mazex.core.extras import require
@@ -258,6 +263,7 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     if inside is not None and not (inside and inside[0].startswith(("_", "."))):
         raise ExploreError(f"--out {out} is inside the dataset {dataset}, where it would be read as "
                            "data; use another directory (or a '_'-prefixed one inside it)")
+    metrics = check_metrics(metrics)
     runs = load_runs(dataset)
     df = with_methods(runs)
     methods = method_order(df["method"])
@@ -297,11 +303,17 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     files += [f for first in metric_pngs for f in every_format(first)]
 
     means = cell_means(df)
-    comp = composite_index(means)
+    comp = composite_index(means, metrics)
     comp.to_csv(out / "composite.csv", index=False)
     files.append(out / "composite.csv")
-    c_head, c_rows = composite_table(comp)
-    write("composite.md", "# Composite index (higher is better)\n\n" + to_markdown(c_head, c_rows))
+    c_head, c_rows = composite_table(comp, metrics)
+    write("composite.md", f"# Composite index (higher is better; the default: {', '.join(metrics)})\n\n"
+          + to_markdown(c_head, c_rows))
+    paper = composite_index(means, METRICS)  # the paper's strict definition, beside it
+    paper.to_csv(out / "composite-paper.csv", index=False)
+    files.append(out / "composite-paper.csv")
+    write("composite-paper.md", "# Composite index, the paper's definition (all five metrics)\n\n"
+          + to_markdown(*composite_table(paper, METRICS)))
     runs_per_cell = summary[summary["metric"] == METRICS[0]]
     comp_pngs = [figures.composite_figure(comp, methods, size, out / per_size("composite", size),
                                           map_name, formats,
@@ -344,7 +356,11 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
     parts += [_figure_html(p, "metrics", formats) for p in metric_pngs]
     parts += ["<h2>Composite index</h2><p>Per (size, obstacle_prob, agents): min-max scaled means, "
               "ranked per metric with the best method getting n points; the score is the sum over "
-              "time, rounds, cost, efficiency and communication (higher is better). "
+              f"{html.escape(', '.join(metrics))} (higher is better). This is the default; the "
+              "wall-clock exploration time is left out unless --metrics names it, as its "
+              "differences between methods are mostly timing noise. The paper's strict definition "
+              "(all five metrics, time included) is beside it: <a href=\"composite-paper.csv\">"
+              "composite-paper.csv</a>, <a href=\"composite-paper.md\">composite-paper.md</a>. "
               "<a href=\"composite.csv\">composite.csv</a>, <a href=\"composite.md\">composite.md</a></p>"]
     parts += [_figure_html(p, "composite index", formats) for p in comp_pngs]
     parts += ["<details open><summary>table</summary>", to_html(c_head, c_rows), "</details>",

@@ -16,12 +16,14 @@ from typing import Any
 import pandas as pd
 
 from mazex.core.errors import ExploreError
+from mazex.core.limits import CHUNK_MAX, check_memory, check_range, runs_that_fit
 from mazex.core.maze import grid_shape
 from mazex.core.plugins import Registry, default_registry
 from mazex.core.study.executors import ChunkTask, Outcome, make_executor
 from mazex.core.study.plan import Cell, Plan, SweepSpec, auto_chunk, chunk_ranges, params_json, rep_seed, resolve
 from mazex.core.study.progress import Progress
 from mazex.core.study.store import Store, check_out_dir, param_column
+from mazex.core.study.timeouts import default_run_timeout
 
 
 class SweepInterrupted(ExploreError):
@@ -144,28 +146,57 @@ def records(plan: Plan, cell: Cell, outcomes: list[Outcome]) -> list[dict[str, A
     return out
 
 
-def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int) -> list[tuple[Cell, str, ChunkTask]]:
+def run_limit(plan: Plan, cell: Cell, run_timeout: float | None) -> float | None:
+    """A run's time limit in seconds: ``run_timeout`` when given (0: none), else
+    :func:`default_run_timeout` of the cell's grid, agents and round cap."""
+    if run_timeout is not None:
+        return None if run_timeout == 0 else float(run_timeout)
+    rows, cols = _grid(plan, cell)
+    return default_run_timeout(rows, cols, cell.agents, cell.config(plan.base).options.round_cap)
+
+
+def _grid(plan: Plan, cell: Cell) -> tuple[int, int]:
+    spec = plan.map_spec
+    return grid_shape(cell.size) if spec is None else (spec.rows, spec.cols)
+
+
+def check_chunk_memory(plan: Plan, chunk: int, slots: int) -> None:
+    """Refuse an explicit ``chunk`` whose batches, ``slots`` at once, exceed the memory limit."""
+    for cell in plan.cells:
+        rows, cols = _grid(plan, cell)
+        check_memory(rows, cols, cell.agents, chunk * slots,
+                     what=f"--chunk {chunk} on {slots} worker{'s' if slots > 1 else ''} "
+                          f"({chunk * slots} runs at once)")
+
+
+def tasks_to_do(plan: Plan, done: dict[str, set[int]], chunk: int,
+                run_timeout: float | None = None, slots: int = 1,
+                auto: bool = False) -> list[tuple[Cell, str, ChunkTask]]:
     """The missing reps of every cell as chunks, ordered rep block first so that partial results
-    cover every cell early."""
+    cover every cell early. With ``auto``, a cell's chunks are made smaller where ``slots`` batches
+    of ``chunk`` runs would not fit in memory (:func:`mazex.core.limits.runs_that_fit`)."""
     out = []
     reps = plan.spec.reps
     for index, cell in enumerate(plan.cells):
         key = cell.key(plan.base)
         missing = [r for r in range(reps) if r not in done.get(key, ())]
         config = cell.config(plan.base)
-        for start, stop in chunk_ranges(missing, chunk):
+        limit = run_limit(plan, cell, run_timeout)
+        size = min(chunk, runs_that_fit(*_grid(plan, cell), cell.agents, slots)) if auto else chunk
+        for start, stop in chunk_ranges(missing, size):
             rr = tuple(range(start, stop))
             seeds = tuple(rep_seed(plan.base.seed, cell.size, cell.obstacle_prob, cell.agents, r)
                           for r in rr)
             out.append((cell, key, ChunkTask(index, config, rr, seeds, plan.map_path,
-                                             plan.base.map_digest)))
+                                             plan.base.map_digest, limit)))
     out.sort(key=lambda item: (item[2].start, item[2].index))
     return out
 
 
 def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers: int | None = None,
               scheduler: str | None = None, chunk: int = 0, registry: Registry | None = None,
-              progress: bool | None = None, quiet: bool = False) -> SweepResult:
+              progress: bool | None = None, quiet: bool = False,
+              run_timeout: float | None = None) -> SweepResult:
     """Run (or resume) a sweep into the dataset directory ``out``.
 
     :param executor: ``local`` (worker processes; ``workers=1`` runs in this process) or ``dask``.
@@ -177,19 +208,24 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
     :param progress: ``True``: the progress bar; ``False``: none; ``None`` (default): the bar on a
         terminal, plain progress lines otherwise.
     :param quiet: no notes on stderr (map notes).
+    :param run_timeout: seconds a run may take before it is stopped and recorded as failed
+        (``timed out after N s``); ``None``: :func:`default_run_timeout` per cell; 0: no limit.
     :raises ExploreError: bad input, before anything runs.
     :raises SweepInterrupted: SIGINT or SIGTERM stopped it (finished chunks are kept).
     """
     check_not_bootstrapping()
     out = Path(out)
     check_out_dir(out)
-    if chunk < 0:
-        raise ExploreError(f"chunk must be at least 0, got {chunk}")
+    check_range("chunk", chunk, 0, CHUNK_MAX)
+    if run_timeout is not None and not (0 <= run_timeout < float("inf")):
+        raise ExploreError(f"run timeout must be 0 (none) or a positive number of seconds, got {run_timeout}")
     registry = registry or default_registry()
     plan = resolve(spec, registry)
     runner = make_executor(executor, workers, scheduler, registry)
     for note in (plan.map_spec.notes if plan.map_spec is not None and not quiet else ()):
         print(f"note: map {plan.map_spec.name}: {note}", file=sys.stderr)
+    if chunk:  # before anything is written (a Dask cluster's slots are known once connected)
+        check_chunk_memory(plan, chunk, runner.slots)
     with Store(out, plan.base, plan.param_types, map_path=plan.map_path) as store:
         done = store.done()
         before = store.part_files()
@@ -201,7 +237,7 @@ def run_sweep(spec: SweepSpec, out: Path | str, executor: str = "local", workers
             try:
                 with _stop_on_signals() as guard, runner:
                     size = chunk or auto_chunk(todo, runner.slots)
-                    work = tasks_to_do(plan, done, size)
+                    work = tasks_to_do(plan, done, size, run_timeout, runner.slots, auto=not chunk)
                     by_task = {id(task): (cell, key) for cell, key, task in work}
                     bar = Progress(todo, enabled=progress)
                     try:
@@ -228,7 +264,12 @@ def load_runs(out: Path | str, plan: Plan | None = None) -> pd.DataFrame:
         raise ExploreError(f"{out} is not a directory" if out.exists() else f"{out} does not exist")
     if not any(p.name.startswith("part-") and p.suffix == ".parquet" for p in out.iterdir()):
         raise ExploreError(f"{out} holds no runs (no part-*.parquet files)")
-    df = pd.read_parquet(out)
+    try:
+        df = pd.read_parquet(out)
+    except Exception as exc:  # a damaged chunk file: pyarrow's own error
+        raise ExploreError(f"{out}: cannot read the dataset ({type(exc).__name__}: "
+                           f"{' '.join(str(exc).split())[:160]}); the sweep command sets damaged "
+                           "chunk files aside and runs them again") from None
     if plan is not None:
         wanted = {(c.variant.selector, c.variant.params_json, c.agents, c.size, c.obstacle_prob)
                   for c in plan.cells}
