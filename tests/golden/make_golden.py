@@ -21,6 +21,8 @@ SETTINGS = [  # (size, obstacle_prob, agents, partitioner)
 ]
 SEEDS = (0, 1, 7)
 TIMING = ("compute_seconds", "exploration_time")
+#: keys added to result rows after the rows were pinned (every plugin's parameters); not compared
+LATER = ("partitioner_params", "comm_params")
 
 
 def curve_digest(curve) -> str:
@@ -30,7 +32,7 @@ def curve_digest(curve) -> str:
 
 def golden_row(row: dict) -> dict:
     """A result row without its timings, the coverage curve as its digest."""
-    out = {k: v for k, v in row.items() if k not in TIMING and k != "coverage_curve"}
+    out = {k: v for k, v in row.items() if k not in TIMING + LATER and k != "coverage_curve"}
     out["coverage_curve_sha256"] = curve_digest(row["coverage_curve"])
     return json.loads(json.dumps(out))
 

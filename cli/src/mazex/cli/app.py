@@ -177,10 +177,16 @@ SUMMARY_KEYS = (
 def summary(row: dict) -> str:
     """The readable summary ``explore run`` prints."""
     params = ", ".join(f"{k}={_fmt(v)}" for k, v in row["params"].items())
+
+    def with_params(kind: str) -> str:
+        given = row.get(f"{kind}_params") or {}
+        inner = ", ".join(f"{k}={_fmt(v)}" for k, v in given.items())
+        return f"{row[kind]}{' (' + inner + ')' if inner else ''}"
+
     where = (f"map {row['map']} ({row['rows']}x{row['cols']})" if row.get("map") else
              f"{row['rows']}x{row['cols']} maze, obstacle_prob {row['obstacle_prob']}")
-    head = (f"{row['selector']}{' (' + params + ')' if params else ''} | partitioner {row['partitioner']}"
-            f" | comm {row['comm']} | {row['agents']} agents | {where} | seed {row['seed']}"
+    head = (f"{row['selector']}{' (' + params + ')' if params else ''} | partitioner {with_params('partitioner')}"
+            f" | comm {with_params('comm')} | {row['agents']} agents | {where} | seed {row['seed']}"
             + (f" | starts {row['starts']}" if row.get("starts") else ""))
     lines = [head]
     width = max(len(k) for k in SUMMARY_KEYS)
@@ -218,7 +224,9 @@ def run(
     obstacle_prob: Annotated[float, typer.Option(help="obstacle probability in [0, 1]")] = 0.85,
     seed: Annotated[int, typer.Option(help="seed of the maze and starts")] = 0,
     view_range: Annotated[int, typer.Option(help="sensor range R")] = 2,
-    param: Annotated[Optional[list[str]], typer.Option(help="selector parameter NAME=VALUE (repeatable)")] = None,
+    param: Annotated[Optional[list[str]], typer.Option(
+        help="plugin parameter: NAME=VALUE for the selector, PLUGIN.NAME=VALUE for any plugin "
+             "(broadcast.range=3), KIND.NAME=VALUE for the run's plugin of that kind (repeatable)")] = None,
     revisit_limit: Annotated[int, typer.Option(help="anti-revisit threshold; -1 switches it off")] = 4,
     round_cap: Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="print exactly one JSON object")] = False,
@@ -264,9 +272,18 @@ def run(
         raise ExploreError(f"view range must be at least 1, got {view_range}")
     if round_cap < 0:
         raise ExploreError(f"round cap must be at least 0, got {round_cap}")
+    from mazex.core.params import split_run_params
+
+    registry = default_registry()
+    selector = selector or default_selector()
+    chosen = {"selector": registry.get("selector", selector).name,
+              "partitioner": registry.get("partitioner", partitioner).name,
+              "comm": registry.get("comm", comm).name}
+    given = split_run_params(parse_params(param), chosen, registry)
     config = ExperimentConfig(
-        selector=selector or default_selector(), partitioner=partitioner, comm=comm, agents=agents,
-        size=size, obstacle_prob=obstacle_prob, selector_params=parse_params(param),
+        selector=selector, partitioner=partitioner, comm=comm, agents=agents,
+        size=size, obstacle_prob=obstacle_prob, selector_params=given["selector"],
+        partitioner_params=given["partitioner"], comm_params=given["comm"],
         options=ModelOptions(view_range=view_range,
                              revisit_limit=None if revisit_limit < 0 else revisit_limit,
                              round_cap=round_cap or None, fused=fused),

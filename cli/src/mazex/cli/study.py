@@ -81,12 +81,14 @@ def _check_out(out: Path) -> None:
 
 SelectorOpt = Annotated[Optional[str], typer.Option(
     help="selectors, comma-separated (default: the paper's six that are installed)")]
-PartitionerOpt = Annotated[str, typer.Option(help="partitioner")]
-CommOpt = Annotated[str, typer.Option(help="communication model")]
+PartitionerOpt = Annotated[str, typer.Option(help="partitioners, comma-separated (an axis of the sweep)")]
+CommOpt = Annotated[str, typer.Option(help="communication models, comma-separated (an axis of the sweep)")]
 SeedOpt = Annotated[int, typer.Option(help="sweep seed; rep r of every cell gets a seed derived from it")]
 ViewOpt = Annotated[int, typer.Option(help="sensor range R")]
 ParamOpt = Annotated[Optional[list[str]], typer.Option(
-    help="selector parameter NAME=V1[,V2...] or SELECTOR.NAME=...; several values make variants (repeatable)")]
+    help="plugin parameter: NAME=V1[,V2...] for the selectors that take it, PLUGIN.NAME=... for one "
+         "plugin of any kind (cu-lvp.lambda, lossy.loss), KIND.NAME=... for every listed plugin of "
+         "that kind (comm.range); several values make variants (repeatable)")]
 OutOpt = Annotated[Path, typer.Option(help="dataset directory (created; an existing sweep resumes)")]
 ExecutorOpt = Annotated[str, typer.Option(help="local (worker processes) or dask")]
 SchedulerOpt = Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")]

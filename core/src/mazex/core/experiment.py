@@ -206,6 +206,8 @@ def _run(config: ExperimentConfig, seeds: list[int], registry: Registry,
     for b, seed in enumerate(seeds):
         row = dict(base, seed=seed)
         row["params"] = dict(selector.params)
+        row["partitioner_params"] = dict(partitioner.params)
+        row["comm_params"] = dict(comm.params)
         row.update(run_metrics(state, b, config.agents))
         out.append(row)
     return out

@@ -28,6 +28,7 @@ from mazex.core.engine import ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.experiment import ExperimentConfig, validate
 from mazex.core.limits import REPS_MAX, check_range, check_seed
+from mazex.core.params import route
 from mazex.core.plugins import Registry, default_registry
 
 #: The paper's methods in the order of its figures (SPEC section 8).
@@ -67,12 +68,29 @@ def params_json(params: dict) -> str:
     return json.dumps(params, sort_keys=True)
 
 
+def _nondefault(registry: Registry, kind: str, name: str, resolved: dict) -> dict:
+    """The resolved parameters of a plugin that differ from its defaults."""
+    defaults = {p.name: p.default for p in registry.get(kind, name).cls.params_spec}
+    return {k: v for k, v in resolved.items() if k not in defaults or defaults[k] != v}
+
+
 @dataclass(frozen=True)
 class Variant:
-    """A selector (canonical name) with one set of resolved parameters."""
+    """A method: a selector (canonical name) with one set of resolved parameters, on one
+    partitioner and one comm model with theirs.
+
+    ``changed`` holds the partitioner's and the comm model's parameters that differ from their
+    defaults, as ``(("comm_params", json), ...)``: they name the cell (:meth:`Cell.key`), so a
+    sweep at the defaults keeps the keys of the datasets written before comm models and
+    partitioners had parameters in sweeps."""
 
     selector: str
     params: tuple[tuple[str, Any], ...] = ()
+    partitioner: str = "voronoi"
+    partitioner_params: tuple[tuple[str, Any], ...] = ()
+    comm: str = "broadcast"
+    comm_params: tuple[tuple[str, Any], ...] = ()
+    changed: tuple[tuple[str, str], ...] = ()
 
     @property
     def params_dict(self) -> dict:
@@ -81,6 +99,26 @@ class Variant:
     @property
     def params_json(self) -> str:
         return params_json(self.params_dict)
+
+    @property
+    def partitioner_params_json(self) -> str:
+        return params_json(dict(self.partitioner_params))
+
+    @property
+    def comm_params_json(self) -> str:
+        return params_json(dict(self.comm_params))
+
+    def ident(self) -> tuple:
+        """What tells this method's runs apart in a dataset (the columns of :func:`run_key`)."""
+        return (self.selector, self.params_json, self.partitioner, self.partitioner_params_json,
+                self.comm, self.comm_params_json)
+
+
+def run_key(row) -> tuple:
+    """A dataset row's :meth:`Variant.ident` (rows written before the ``partitioner_params`` and
+    ``comm_params`` columns read as their plugins' defaults: ``fill_plugin_params``)."""
+    return (row["selector"], row["params"], row["partitioner"], row["partitioner_params"],
+            row["comm"], row["comm_params"])
 
 
 @dataclass(frozen=True)
@@ -96,27 +134,29 @@ class Cell:
         """16 hex digits naming the cell's files; a hash of everything that determines its runs."""
         ident = {"selector": self.variant.selector, "params": self.variant.params_dict,
                  "agents": self.agents, "size": self.size, "p": prob_key(self.obstacle_prob),
-                 **base.as_dict()}
+                 **base.as_dict(), "partitioner": self.variant.partitioner,
+                 "comm": self.variant.comm, **dict(self.variant.changed)}
         return hashlib.sha256(json.dumps(ident, sort_keys=True).encode()).hexdigest()[:16]
 
     def config(self, base: "Base") -> ExperimentConfig:
-        return ExperimentConfig(selector=self.variant.selector, partitioner=base.partitioner,
-                                comm=base.comm, agents=self.agents, size=self.size,
+        return ExperimentConfig(selector=self.variant.selector, partitioner=self.variant.partitioner,
+                                comm=self.variant.comm, agents=self.agents, size=self.size,
                                 obstacle_prob=self.obstacle_prob,
                                 selector_params=self.variant.params_dict,
+                                partitioner_params=dict(self.variant.partitioner_params),
+                                comm_params=dict(self.variant.comm_params),
                                 options=base.options())
 
 
 @dataclass(frozen=True)
 class Base:
-    """What every cell of one dataset directory shares.
+    """What every cell of one dataset directory shares (the partitioners and comm models are
+    the variants': a directory may hold several).
 
     :param map: the map's file name (``None``: generated mazes); ``map_digest`` identifies its grid.
     """
 
     seed: int = 0
-    partitioner: str = "voronoi"
-    comm: str = "broadcast"
     view_range: int = 2
     map: str | None = None
     map_digest: str | None = None
@@ -124,8 +164,7 @@ class Base:
     round_cap: int | None = None
 
     def as_dict(self) -> dict:
-        out = {"seed": self.seed, "partitioner": self.partitioner, "comm": self.comm,
-               "view_range": self.view_range}
+        out = {"seed": self.seed, "view_range": self.view_range}
         if self.map is not None:  # absent for maze sweeps, so their cell keys are unchanged
             out.update(map=self.map, map_digest=self.map_digest)
         # the model quirks only when they differ from the defaults (older keys stay the same)
@@ -152,8 +191,12 @@ class SweepSpec:
     """A sweep: every selector variant x agents x size x obstacle_prob, ``reps`` repetitions each.
 
     :param selectors: selector names (aliases allowed).
+    :param partitioner: partitioner names, a tuple or a comma-separated string: an axis.
+    :param comm: comm model names, likewise.
     :param params: ``(name, values)`` pairs; ``name`` is a parameter name (it applies to every listed
-        selector that declares it) or ``selector.name`` (only that selector). Several values make
+        selector that declares it), ``PLUGIN.name`` (only that plugin, of any kind:
+        ``cu-lvp.lambda``, ``lossy.loss``) or ``KIND.name`` (every listed plugin of that kind that
+        declares it: ``comm.range``); :func:`mazex.core.params.route`. Several values make
         several variants; several parameters make their product.
     :param label_params: name every variant by its parameters (``cu-lvp[lambda=0.3]``) even when a
         selector has only one variant (used by ``tune``).
@@ -171,8 +214,8 @@ class SweepSpec:
     obstacle_probs: tuple[float, ...] = PAPER_OBSTACLE_PROBS
     reps: int = 500
     seed: int = 0
-    partitioner: str = "voronoi"
-    comm: str = "broadcast"
+    partitioner: str | tuple[str, ...] = "voronoi"
+    comm: str | tuple[str, ...] = "broadcast"
     view_range: int = 2
     params: tuple[tuple[str, tuple[str, ...]], ...] = ()
     label_params: bool = False
@@ -183,8 +226,8 @@ class SweepSpec:
     @property
     def base(self) -> Base:
         """The shared settings without the map's identity (see :attr:`Plan.base`)."""
-        return Base(self.seed, self.partitioner, self.comm, self.view_range,
-                    revisit_limit=self.revisit_limit, round_cap=self.round_cap)
+        return Base(self.seed, self.view_range, revisit_limit=self.revisit_limit,
+                    round_cap=self.round_cap)
 
 
 @dataclass
@@ -245,54 +288,67 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
     for p in spec.obstacle_probs:
         if not (0.0 <= p <= 1.0) or math.isnan(p):
             raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")
-    partitioner = registry.get("partitioner", spec.partitioner).name
-    comm = registry.get("comm", spec.comm).name
     quirks = dict(revisit_limit=spec.revisit_limit, round_cap=spec.round_cap)
     if map_spec is None:
-        base = Base(spec.seed, partitioner, comm, spec.view_range, **quirks)
+        base = Base(spec.seed, spec.view_range, **quirks)
     else:
-        base = Base(spec.seed, partitioner, comm, spec.view_range, map_spec.name,
-                    grid_digest(map_spec.grid), **quirks)
-    selectors = _dedupe([registry.get("selector", s.strip()).name for s in spec.selectors])
+        base = Base(spec.seed, spec.view_range, map_spec.name, grid_digest(map_spec.grid), **quirks)
+    chosen = {"selector": _dedupe([registry.get("selector", s.strip()).name for s in spec.selectors]),
+              "partitioner": _dedupe([registry.get("partitioner", s).name
+                                      for s in names_of("--partitioner", spec.partitioner)]),
+              "comm": _dedupe([registry.get("comm", s).name for s in names_of("--comm", spec.comm)])}
 
-    # which parameter values apply to which selector
-    per_selector: dict[str, dict[str, tuple[str, ...]]] = {s: {} for s in selectors}
+    # which parameter values apply to which plugin
+    per_plugin: dict[tuple[str, str], dict[str, tuple[str, ...]]] = {
+        (k, n): {} for k, names in chosen.items() for n in names}
     for name, values in spec.params:
         if not values:
             raise ExploreError(f"--param {name} needs at least one value")
-        target, dot, pname = name.rpartition(".")
-        if dot:
-            sel = registry.get("selector", target).name
-            if sel not in per_selector:
-                raise ExploreError(f"--param {name}: selector '{target}' is not in --selector")
-            targets = [sel]
-        else:
-            pname = name
-            targets = [s for s in selectors
-                       if pname in {p.name for p in registry.get("selector", s).cls.params_spec}]
-            if not targets:
-                raise ExploreError(f"no selector in --selector takes parameter '{pname}'")
-        for sel in targets:
-            per_selector[sel][pname] = tuple(values)
+        for kind, plugin, pname in route(name, chosen, registry):
+            per_plugin[(kind, plugin)][pname] = tuple(values)
 
-    variants: list[Variant] = []
+    def versions(kind: str, plugin: str) -> list[dict]:
+        """Every resolved parameter set of one plugin (the product of its values)."""
+        given = per_plugin[(kind, plugin)]
+        names = list(given)
+        out: list[dict] = []
+        for combo in itertools.product(*(given[n] for n in names)):
+            resolved = registry.create(kind, plugin, dict(zip(names, combo))).params
+            if resolved not in out:
+                out.append(resolved)
+        return out
+
     param_types: dict[str, type] = {}
-    for sel in selectors:
-        entry = registry.get("selector", sel)
-        for p in entry.cls.params_spec:
-            old = param_types.get(p.name)
-            if old is None or old is p.type:
-                param_types[p.name] = p.type
-            elif {old, p.type} <= {int, float}:
-                param_types[p.name] = float
-            else:
-                param_types[p.name] = str
-        names = list(per_selector[sel])
-        for combo in itertools.product(*(per_selector[sel][n] for n in names)):
-            resolved = registry.create("selector", sel, dict(zip(names, combo))).params
-            v = Variant(sel, tuple(sorted(resolved.items())))
-            if v not in variants:
-                variants.append(v)
+    for kind, names in chosen.items():
+        for plugin in names:
+            for p in registry.get(kind, plugin).cls.params_spec:
+                column = p.name if kind == "selector" else f"{kind}_{p.name}"
+                old = param_types.get(column)
+                if old is None or old is p.type:
+                    param_types[column] = p.type
+                elif {old, p.type} <= {int, float}:
+                    param_types[column] = float
+                else:
+                    param_types[column] = str
+    environments = []  # (partitioner, its params, comm, its params, changed)
+    for part in chosen["partitioner"]:
+        for pp in versions("partitioner", part):
+            for comm in chosen["comm"]:
+                for cp in versions("comm", comm):
+                    changed = []
+                    if _nondefault(registry, "partitioner", part, pp):
+                        changed.append(("partitioner_params", params_json(pp)))
+                    if _nondefault(registry, "comm", comm, cp):
+                        changed.append(("comm_params", params_json(cp)))
+                    environments.append((part, tuple(sorted(pp.items())), comm,
+                                         tuple(sorted(cp.items())), tuple(changed)))
+    variants: list[Variant] = []
+    for sel in chosen["selector"]:
+        for resolved in versions("selector", sel):
+            for part, pp, comm, cp, changed in environments:
+                v = Variant(sel, tuple(sorted(resolved.items())), part, pp, comm, cp, changed)
+                if v not in variants:
+                    variants.append(v)
 
     agents = _dedupe([int(a) for a in spec.agents])
     sizes = _dedupe([int(s) for s in spec.sizes])
@@ -319,6 +375,15 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
                     validate(cell.config(base), registry)
                     cells.append(cell)
     return Plan(spec, base, variants, cells, param_types, map_spec)
+
+
+def names_of(option: str, value) -> tuple[str, ...]:
+    """Plugin names from a tuple or a comma-separated string; at least one."""
+    items = value.split(",") if isinstance(value, str) else list(value)
+    items = tuple(str(i).strip() for i in items if str(i).strip())
+    if not items:
+        raise ExploreError(f"{option} needs at least one value")
+    return items
 
 
 def chunk_ranges(missing: Sequence[int], chunk: int) -> list[tuple[int, int]]:

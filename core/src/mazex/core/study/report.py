@@ -187,6 +187,8 @@ def animations(df: pd.DataFrame, methods: list[str], out: Path,
                                   agents=int(r["agents"]), size=int(r["size"]),
                                   obstacle_prob=float(r["obstacle_prob"]),
                                   selector_params=json.loads(r["params"]),
+                                  partitioner_params=json.loads(r.get("partitioner_params") or "{}"),
+                                  comm_params=json.loads(r.get("comm_params") or "{}"),
                                   options=ModelOptions(view_range=int(r["view_range"]),
                                                        **_quirks(dataset)))
         name = f"anim-{_slug(method)}.gif"

@@ -65,38 +65,66 @@ def _fmt_value(v) -> str:
     return str(v)
 
 
-def _selector_defaults(selector: str) -> dict:
-    """The installed selector's parameter defaults (``{}`` when it is not installed)."""
+def _plugin_defaults(kind: str, name: str) -> dict:
+    """The installed plugin's parameter defaults (``{}`` when it is not installed)."""
     from mazex.core.plugins import default_registry
 
     try:
-        entry = default_registry().get("selector", selector)
+        entry = default_registry().get(kind, name)
     except ExploreError:
         return {}
     return {p.name: p.default for p in entry.cls.params_spec}
 
 
-def method_labels(df: pd.DataFrame, always_params: bool = False) -> pd.Series:
-    """A method label per run: the selector, plus ``[k=v,...]`` for the parameters that differ
-    between that selector's variants in ``df`` or from the selector's defaults (always, with
-    ``always_params``): a single ``--param lambda=0.3`` makes ``cu-lvp[lambda=0.3]``."""
+def _selector_defaults(selector: str) -> dict:
+    return _plugin_defaults("selector", selector)
+
+
+def _labels(names, params, kind: str, always_params: bool) -> dict[tuple[str, str], str]:
+    """``(name, params json) -> label``: the name, plus ``[k=v,...]`` for the parameters that
+    differ between that plugin's variants or from its defaults."""
     labels: dict[tuple[str, str], str] = {}
-    for sel, group in df.groupby("selector", sort=False):
+    frame = pd.DataFrame({"name": list(names), "params": list(params)})
+    for name, group in frame.groupby("name", sort=False):
         combos = list(dict.fromkeys(group["params"]))
         dicts = [json.loads(c) for c in combos]
         keys = sorted({k for d in dicts for k in d})
-        defaults = _selector_defaults(sel)
+        defaults = _plugin_defaults(kind, name)
         varying = [k for k in keys if len({json.dumps(d.get(k)) for d in dicts}) > 1
                    or (k in defaults and any(json.dumps(d.get(k)) != json.dumps(defaults[k])
                                              for d in dicts))]
         for c, d in zip(combos, dicts):
             if varying or (always_params and len(combos) > 1):
                 inner = ",".join(f"{k}={_fmt_value(d.get(k))}" for k in varying)
-                labels[(sel, c)] = f"{sel}[{inner}]"
+                labels[(name, c)] = f"{name}[{inner}]"
             else:
-                labels[(sel, c)] = sel
-    return pd.Series([labels[(s, p)] for s, p in zip(df["selector"], df["params"])],
-                     index=df.index, name="method")
+                labels[(name, c)] = name
+    return labels
+
+
+#: what separates a selector's label from its partitioner's and comm model's
+ENV_SEP = " | "
+
+
+def method_labels(df: pd.DataFrame, always_params: bool = False) -> pd.Series:
+    """A method label per run: the selector, plus ``[k=v,...]`` for the parameters that differ
+    between that selector's variants in ``df`` or from the selector's defaults (always, with
+    ``always_params``): a single ``--param lambda=0.3`` makes ``cu-lvp[lambda=0.3]``. Where
+    ``df`` holds several partitioners or comm models (or parameter sets of them), each label
+    adds those that vary, labelled alike: ``cu-lvp | lossy[loss=0.1]``."""
+    labels = _labels(df["selector"], df["params"], "selector", always_params)
+    out = [labels[(s, p)] for s, p in zip(df["selector"], df["params"])]
+    for kind in ("partitioner", "comm"):
+        column = f"{kind}_params"
+        if kind not in df or column not in df:
+            continue
+        params = df[column].fillna("{}")
+        pairs = list(zip(df[kind], params))
+        if len(set(pairs)) < 2:
+            continue
+        env = _labels(df[kind], params, kind, True)
+        out = [f"{o}{ENV_SEP}{env[k]}" for o, k in zip(out, pairs)]
+    return pd.Series(out, index=df.index, name="method")
 
 
 def method_order(labels) -> list[str]:
@@ -109,10 +137,13 @@ def method_order(labels) -> list[str]:
             return (1, 0.0, text)
 
     def key(label: str):
-        sel, _, rest = label.partition("[")
+        head, _, env = label.partition(ENV_SEP)
+        sel, _, rest = head.partition("[")
         values = [value(kv.partition("=")[2]) for kv in rest.rstrip("]").split(",")] if rest else []
+        env_values = [value(kv.partition("=")[2]) for kv in
+                      env.replace("[", ",").replace("]", "").split(",")[1:]] if env else []
         return (PAPER_SELECTORS.index(sel) if sel in PAPER_SELECTORS else len(PAPER_SELECTORS), sel,
-                values, label)
+                values, env.partition("[")[0], env_values, label)
     return sorted(dict.fromkeys(labels), key=key)
 
 

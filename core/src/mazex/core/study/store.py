@@ -4,7 +4,7 @@ Layout of ``DIR``:
 
 - ``part-<selector>-<cellkey>-<start>-<stop>.parquet``: the runs of reps ``[start, stop)`` of one
   cell (``cellkey`` is :meth:`Cell.key`, 16 hex digits). Every file has the same schema.
-- ``_sweep.json``: the manifest (the shared seed, partitioner, comm, view range, for a map sweep
+- ``_sweep.json``: the manifest (the shared seed, view range, model quirks, for a map sweep
   the map's name and grid digest under ``base`` and its absolute path as ``map_path``, the
   parameter columns); ``_``-prefixed names are ignored by pyarrow.
 - ``.lock``: held (``flock``) by the sweep writing the directory; ``.tmp-*``: a file being written.
@@ -47,7 +47,8 @@ BASE_SCHEMA = pa.schema([
     ("selector", pa.string()), ("partitioner", pa.string()), ("comm", pa.string()),
     ("size", pa.int64()), ("rows", pa.int64()), ("cols", pa.int64()), ("map", pa.string()),
     ("obstacle_prob", pa.float64()), ("agents", pa.int64()), ("view_range", pa.int64()),
-    ("params", pa.string()), ("seed", pa.int64()), ("rep", pa.int64()),
+    ("params", pa.string()), ("partitioner_params", pa.string()), ("comm_params", pa.string()),
+    ("seed", pa.int64()), ("rep", pa.int64()),
     ("rounds", pa.int64()), ("exploration_cost", pa.int64()),
     ("exploration_efficiency", pa.float64()), ("map_quality", pa.float64()),
     ("comm_cost_bits", pa.int64()), ("compute_seconds", pa.float64()),
@@ -222,7 +223,10 @@ class Store:
                 manifest = json.loads(path.read_text())
             except (OSError, ValueError) as exc:
                 raise ExploreError(f"{path} is not a sweep manifest: {exc}") from None
-            old, new = manifest.get("base", {}), self.base.as_dict()
+            old, new = dict(manifest.get("base", {})), self.base.as_dict()
+            # written before partitioners and comm models were sweep axes: they are per cell now
+            old.pop("partitioner", None)
+            old.pop("comm", None)
             if old != new:
                 names = list(new) + [k for k in old if k not in new]
                 diff = ", ".join(f"{k} {old.get(k)!r} (now {new.get(k)!r})"

@@ -121,27 +121,35 @@ class SweepResult:
 
 
 def records(plan: Plan, cell: Cell, outcomes: list[Outcome]) -> list[dict[str, Any]]:
-    """Dataset rows of one chunk: ``explore run --json`` keys plus ``rep``, ``error`` and one
-    ``param_<name>`` column per selector parameter; ``params`` is canonical JSON; ``map`` is the
-    map's file name (``None`` on generated mazes)."""
+    """Dataset rows of one chunk: ``explore run --json`` keys plus ``rep``, ``error``, one
+    ``param_<name>`` column per selector parameter and one ``param_comm_<name>`` /
+    ``param_partitioner_<name>`` per comm model's and partitioner's; ``params``,
+    ``partitioner_params`` and ``comm_params`` are canonical JSON; ``map`` is the map's file name
+    (``None`` on generated mazes)."""
     base = plan.base
     spec = plan.map_spec
     rows, cols = grid_shape(cell.size) if spec is None else (spec.rows, spec.cols)
     out = []
+    v = cell.variant
     for rep, seed, row, error in outcomes:
         if row is not None:
             rec = dict(row)
-            rec["params"] = params_json(row["params"])
         else:
-            rec = {"selector": cell.variant.selector, "partitioner": base.partitioner,
-                   "comm": base.comm, "size": cell.size, "rows": rows, "cols": cols,
+            rec = {"selector": v.selector, "partitioner": v.partitioner,
+                   "comm": v.comm, "size": cell.size, "rows": rows, "cols": cols,
                    "obstacle_prob": cell.obstacle_prob, "agents": cell.agents,
-                   "view_range": base.view_range, "params": cell.variant.params_json,
-                   "completed": False}
+                   "view_range": base.view_range, "completed": False}
+        rec["params"] = v.params_json
+        rec["partitioner_params"] = v.partitioner_params_json
+        rec["comm_params"] = v.comm_params_json
         rec["map"] = None if spec is None else spec.name
         rec.update(seed=seed, rep=rep, error=error)
-        for k, v in cell.variant.params:
-            rec[param_column(k)] = v
+        for k, value in v.params:
+            rec[param_column(k)] = value
+        for k, value in v.partitioner_params:
+            rec[param_column(f"partitioner_{k}")] = value
+        for k, value in v.comm_params:
+            rec[param_column(f"comm_{k}")] = value
         out.append(rec)
     return out
 
@@ -270,11 +278,35 @@ def load_runs(out: Path | str, plan: Plan | None = None) -> pd.DataFrame:
         raise ExploreError(f"{out}: cannot read the dataset ({type(exc).__name__}: "
                            f"{' '.join(str(exc).split())[:160]}); the sweep command sets damaged "
                            "chunk files aside and runs them again") from None
+    df = fill_plugin_params(df)
     if plan is not None:
-        wanted = {(c.variant.selector, c.variant.params_json, c.agents, c.size, c.obstacle_prob)
-                  for c in plan.cells}
-        keys = zip(df["selector"], df["params"], df["agents"], df["size"], df["obstacle_prob"])
+        wanted = {(*c.variant.ident(), c.agents, c.size, c.obstacle_prob) for c in plan.cells}
+        keys = zip(df["selector"], df["params"], df["partitioner"], df["partitioner_params"],
+                   df["comm"], df["comm_params"], df["agents"], df["size"], df["obstacle_prob"])
         mask = [k in wanted for k in keys]
         df = df[pd.Series(mask, index=df.index) & (df["rep"] < plan.spec.reps)]
         df = df.reset_index(drop=True)
+    return df
+
+
+def fill_plugin_params(df: pd.DataFrame, registry: Registry | None = None) -> pd.DataFrame:
+    """``df`` with ``partitioner_params`` and ``comm_params`` filled in where they are missing:
+    datasets written before those columns existed ran every partitioner and comm model at its
+    defaults (they could not be set), so their rows get the defaults' canonical JSON (``{}`` for a
+    plugin that is no longer installed)."""
+    registry = registry or default_registry()
+    df = df.copy() if len(df) else df.assign()
+    for kind in ("partitioner", "comm"):
+        column = f"{kind}_params"
+        if column not in df:
+            df[column] = None
+        missing = df[column].isna()
+        if missing.any():
+            def defaults(name: str) -> str:
+                try:
+                    cls = registry.get(kind, name).cls
+                except ExploreError:
+                    return "{}"
+                return params_json({p.name: p.default for p in cls.params_spec})
+            df.loc[missing, column] = [defaults(n) for n in df.loc[missing, kind]]
     return df

@@ -57,8 +57,10 @@ def copeland_of(df: pd.DataFrame, out: Path, title: str = "Copeland score", vari
     df = with_methods(df, always_params=True)
     order = None
     if variants is not None:
-        label = dict(zip(zip(df["selector"], df["params"]), df["method"]))
-        order = [label[k] for k in ((v.selector, v.params_json) for v in variants) if k in label]
+        keys = zip(df["selector"], df["params"], df["partitioner"], df["partitioner_params"],
+                   df["comm"], df["comm_params"])
+        label = dict(zip(keys, df["method"]))
+        order = list(dict.fromkeys(label[k] for k in (v.ident() for v in variants) if k in label))
     metrics = check_metrics(metrics)
     table, pairs = copeland(cell_means(df, metrics), metrics, order=order, runs=df, alpha=alpha)
     paper, _ = copeland(cell_means(df), METRICS, order=order)
