@@ -250,6 +250,7 @@ class Engine:
         inr = checks.in_range(self.comm, self._call(self.comm.in_range, s.pos), self.B, self.A)
         checks.merged(self.partitioner, self._call(self.partitioner.merge, s.region, inr, s.active))
         t = self._tick("regions", t)
+        self.world.step = -1
         self._exchange(s.active)
         for i in range(self.A):
             self._push(i, s.active)
@@ -301,6 +302,7 @@ class Engine:
         t = self._tick("moves", t)
         sense(s.known, s.truth, s.pos, i, self.R, act)
         t = self._tick("sensing", t)
+        self.world.step = i
         self._exchange(act)
         self._push(i, act)
         self._tick("communication", t)

@@ -54,11 +54,14 @@ class World:
     :param truth: ``(B, H, W)`` int8 true grids (0 free, 1 wall); read-only.
     :param seeds: ``(B,)`` int64 run seeds.
     :param rounds: ``(B,)`` int32 rounds each run has completed (updated as the runs go).
+    :param step: during a comm model's ``exchange``: the agent whose step the exchange follows,
+        or -1 for the start's exchange (the kernel form's ``link`` gets the same as ``step``).
     """
 
     truth: np.ndarray
     seeds: np.ndarray
     rounds: np.ndarray
+    step: int = -1
 
     def uniform(self, agent, salt) -> np.ndarray:
         """``(B,)`` draws of every run at its current round (see :func:`uniform`)."""

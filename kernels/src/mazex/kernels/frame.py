@@ -498,6 +498,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     if comm is not None:
         in_range = comm.in_range
         pair_bits = comm.pair_bits
+        # who exchanges in an agent step's exchange: the form's own link, else in_range
+        if getattr(comm, "link", None) is not None:
+            link = comm.link
+        else:
+            @ti.func
+            def link(c: ti.template(), n, a, b, step):
+                return in_range(c, n, a, b)
 
         @ti.func
         def inrange_run(c: ti.template(), n):
@@ -538,9 +545,11 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         break
 
         @ti.func
-        def exchange_run(c: ti.template(), n):
+        def exchange_run(c: ti.template(), n, step):
             # the exchange (SPEC 4.5): marks forgotten, own cells marked, then every ordered
-            # pair in range, a copying b's values into its unknown cells; the comm model's bits
+            # pair that links (in range, unless the form has its own link), a copying b's values
+            # into its unknown cells; the comm model's bits, given the cells a copied. step: the
+            # agent whose step the exchange follows (-1: the start's exchange)
             hw = c.hw
             w = c.w
             n_agents = c.n_agents
@@ -560,12 +569,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 ux = ub + a * nw
                 for b in range(n_agents):
                     if a != b:
-                        if in_range(c, n, a, b):
-                            copy_unknown(c, kx, nb + b * hw, ux, ub + b * nw, nw)
+                        if link(c, n, a, b, step):
+                            cells = copy_unknown(c, kx, nb + b * hw, ux, ub + b * nw, nw)
                             set_cell(c.known, c.unk, c.twos, kx, ux, ar * w + ac, 2)
                             set_cell(c.known, c.unk, c.twos, kx, ux,
                                      c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1], 2)
-                            bits += pair_bits(c, n, a, b)
+                            bits += pair_bits(c, n, a, b, cells)
             c.comm_bits[n] += bits
 
         @ti.func
@@ -618,7 +627,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 for x in range(hw):
                     c.steps_off[ka + x] = 0
             sense_agent(c, n, i)
-            exchange_run(c, n)
+            exchange_run(c, n, i)
             push_agent(c, n, i)
             return moved
 
@@ -666,7 +675,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if c.active[n] != 0 and starting == 0:
                     repartition(c, n)
             if starting != 0:
-                exchange_run(c, n)
+                exchange_run(c, n, -1)
                 for i in range(c.n_agents):
                     push_agent(c, n, i)
             reassign_run(c, n)

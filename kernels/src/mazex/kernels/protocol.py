@@ -127,13 +127,23 @@ class CommKernel(KernelForm):
     """The kernel form of a communication model.
 
     ``self.in_range(c, n, a, b)``: 1 when agents ``a`` and ``b`` of run ``n`` can talk (groups,
-    merges, the exchange); the frame calls it for ordered pairs ``a != b`` and in the reference's
-    loops, so it must be symmetric. It may read ``c.truth`` (the radio is part of the world).
-    ``self.pair_bits(c, n, a, b)``: the bits the exchange of ordered pair ``(a, b)`` costs (int64).
+    merges, and the exchange unless there is a ``link``); the frame calls it for ordered pairs
+    ``a != b`` and in the reference's loops, so it must be symmetric. It may read ``c.truth`` (the
+    radio is part of the world).
+    ``self.link(c, n, a, b, step)`` (optional; ``None``: ``in_range``): 1 when ordered pair
+    ``(a, b)`` exchanges in this exchange. There is one exchange after every agent step (``step``
+    is that agent's index) and one at the start (``step`` -1); the numpy path's ``exchange`` sees
+    the same as ``self.world.step`` and ``self.world.rounds``, so a link that draws from
+    ``k.uniform(c, n, a, salt)`` with a salt made of ``b`` and ``step`` draws exactly as the numpy
+    form does. It need not be symmetric.
+    ``self.pair_bits(c, n, a, b, cells)``: the bits the exchange of ordered pair ``(a, b)`` costs
+    (int64), with ``cells`` the cells ``a`` copied from ``b`` (those ``a`` did not know).
     The exchange itself is the frame's: agent marks are forgotten, every agent marks its own
-    cell, then each ordered pair in range copies ``b``'s values into ``a``'s unknown cells and
+    cell, then each ordered pair that links copies ``b``'s values into ``a``'s unknown cells and
     marks both cells.
     """
+
+    link = None
 
 
 class PartitionKernel(KernelForm):

@@ -19,7 +19,7 @@ class BroadcastKernel(CommKernel):
             return ti.cast(d <= k.scalar(c, "comm.range"), ti.i32)
 
         @ti.func
-        def pair_bits(c: ti.template(), n, a, b):
+        def pair_bits(c: ti.template(), n, a, b, cells):
             return ti.cast(k.scalar(c, "comm.bits_per_pair"), ti.i64)
 
         self.in_range = in_range
