@@ -11,6 +11,9 @@ Files written to the report directory:
   (``metrics``); ``composite-paper.csv`` / ``.md``: the paper's strict definition over all five
   metrics.
 - ``paired.csv`` / ``paired.md``: every method against the baseline on the identical mazes.
+- ``robustness-<axis>.csv`` / ``-composite.csv`` / ``.png``: where the dataset varies a comm
+  model, a fault model or one of their parameters, each metric against it per selector (means
+  with 95% intervals) and the composite index per level (:mod:`mazex.core.study.robustness`).
 - ``anim-<selector>.gif``: one animation per method on the same maze, when ``mazex.core.animate``
   is installed.
 - ``index.html``: all of the above, with relative links only (opens from disk, no network).
@@ -339,6 +342,12 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
                      "<a href=\"paired.csv\">paired.csv</a>, <a href=\"paired.md\">paired.md</a></p>"
                      + to_html(p_head, p_rows))
 
+    from mazex.core.study.robustness import axis_label, write_robustness
+
+    robust = write_robustness(df, out, formats)
+    for _, table_csv, comp_csv, first in robust:
+        files += [table_csv, comp_csv] + every_format(first)
+
     anims, note = ([], "Animations not requested.")
     if animate:
         anims, note = animations(df, methods, out, Path(dataset))
@@ -365,6 +374,15 @@ def make_report(dataset: Path | str, out: Path | str, baseline: str | None = Non
               "composite-paper.csv</a>, <a href=\"composite-paper.md\">composite-paper.md</a>. "
               "<a href=\"composite.csv\">composite.csv</a>, <a href=\"composite.md\">composite.md</a></p>"]
     parts += [_figure_html(p, "composite index", formats) for p in comp_pngs]
+    if robust:
+        parts.append("<h2>Robustness</h2><p>Each metric against what degrades the robots' world "
+                     "(a comm model, a fault model or one of their parameters), per selector: the "
+                     "mean over every cell's runs at that level, with its 95% confidence interval, "
+                     "and the composite index per level (summed over the cells).</p>")
+        for axis, table_csv, comp_csv, first in robust:
+            parts.append(f"<h3>{html.escape(axis_label(axis))}</h3><p><a href=\"{table_csv.name}\">"
+                         f"{table_csv.name}</a>, <a href=\"{comp_csv.name}\">{comp_csv.name}</a></p>")
+            parts.append(_figure_html(first, f"robustness: {axis_label(axis)}", formats))
     parts += ["<details open><summary>table</summary>", to_html(c_head, c_rows), "</details>",
               "<h2>Paired comparisons</h2>", pair_html,
               "<h2>Per-cell statistics</h2><p>mean ± half-width of the 95% confidence interval.</p>",
