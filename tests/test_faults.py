@@ -245,7 +245,9 @@ def test_the_command_line_says_so_in_one_line_with_exit_1(tmp_path, monkeypatch)
     r = CliRunner().invoke(app, ["sweep", "--selector", "nf", "--agents", "1", "--size", "9", "--reps", "2",
                                  "--obstacle-prob", "0.85", "--workers", "1", "--out", str(tmp_path / "o")])
     assert r.exit_code == 1 and "Traceback" not in r.output
-    assert r.stderr.count("\n") == 1 and "No space left on device" in r.stderr
+    # besides the plain progress lines (stderr is not a terminal), one error line
+    errors = [line for line in r.stderr.splitlines() if not line.startswith("sweep: ")]
+    assert len(errors) == 1 and "No space left on device" in errors[0]
 
 
 def test_an_unwritable_directory_is_one_line_exit_2(tmp_path, monkeypatch):

@@ -997,14 +997,15 @@ def set_table_size(cells: int) -> int:
 
 
 def _first_launch(launcher, args, what: str, forms: dict) -> None:
-    """Launch ``launcher`` for the first time in this process; if it is still compiling (or
-    loading from Taichi's cache) after a second, say so on stderr."""
+    """Launch ``launcher`` for the first time in this process; if it is still busy after three
+    seconds (loading from Taichi's cache takes about one; compiling takes tens), say on stderr
+    that it is compiling."""
     if launcher.fast is not None:
         launcher(*args)
         return
     names = ", ".join(f"{role} '{getattr(f.plugin, 'name', type(f).__name__)}'"
                       for role, f in forms.items())
-    timer = threading.Timer(1.0, lambda: print(
+    timer = threading.Timer(3.0, lambda: print(
         f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
         file=sys.stderr, flush=True))
     timer.daemon = True
