@@ -524,9 +524,9 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             r0 = c.pos[pb + 2 * i]
             c0 = c.pos[pb + 2 * i + 1]
             set_cell(c.known, c.unk, c.twos, ka, ua, r0 * w + c0, 0)
-            for d in ti.static(range(8)):
-                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
-                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+            for d in range(8):
+                # a runtime loop over the rays (one copy of its body in the kernel)
+                dr, dc = k.ray(d)
                 for s in range(1, c.view_range + 1):
                     rr = r0 + s * dr
                     cc = c0 + s * dc

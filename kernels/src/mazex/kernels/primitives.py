@@ -111,6 +111,12 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
 
     # ---------------------------------------------------------------- candidates, BFS
     @ti.func
+    def step(r, c, k):
+        # neighbour k (0-3: down, up, right, left) of cell (r, c)
+        return r + ti.select(k == 0, 1, ti.select(k == 1, -1, 0)), \
+            c + ti.select(k == 2, 1, ti.select(k == 3, -1, 0))
+
+    @ti.func
     def is_cand(known: ti.template(), ks, region: ti.template(), rs, target: ti.template(),
                 taken: ti.template(), db, x, use):
         # a goal candidate: unknown on the slot's map, in its region and the target area, and
@@ -152,9 +158,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
             r = ti.raw_div(cell, w)
             c = cell - r * w
             d1 = dist[db + cell] + 1
-            for k in ti.static(range(4)):
-                rr = r + ti.static((1, -1, 0, 0)[k])
-                cc = c + ti.static((0, 0, 1, -1)[k])
+            for k in range(4):
+                rr, cc = step(r, c, k)
                 if 0 <= rr < h and 0 <= cc < w:
                     jc = rr * w + cc
                     v = known[ka + jc]
@@ -260,9 +265,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 r = ti.raw_div(cell, w)
                 c = cell - r * w
                 d1 = dist[db + cell] + 1
-                for k in ti.static(range(4)):
-                    rr = r + ti.static((1, -1, 0, 0)[k])
-                    cc = c + ti.static((0, 0, 1, -1)[k])
+                for k in range(4):
+                    rr, cc = step(r, c, k)
                     if 0 <= rr < h and 0 <= cc < w:
                         j = rr * w + cc
                         v = known[ka + j]
@@ -303,6 +307,13 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
 
     # ---------------------------------------------------------------- Unex, paths, distances
     @ti.func
+    def ray(d):
+        # sensor ray d (0-7): down, up, right, left, then (1, 1), (1, -1), (-1, 1), (-1, -1)
+        dr = ti.select(d < 2, 1 - 2 * d, ti.select(d < 4, 0, ti.select(d < 6, 1, -1)))
+        dc = ti.select(d < 2, 0, ti.select(d < 4, 5 - 2 * d, ti.select(d < 6, 9 - 2 * d, 13 - 2 * d)))
+        return dr, dc
+
+    @ti.func
     def unex_at(c: ti.template(), n, slot, x, stamp):
         # Unex at cell x of member slot's map (unknown cells on its 8 sensor rays, a ray ending
         # at a wall, an agent mark or the edge; mazex.kernels.unex), cached for this pass: the
@@ -315,9 +326,10 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
             r = ti.raw_div(x, w)
             cc0 = x - r * w
             count = 0
-            for d in ti.static(range(8)):
-                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
-                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+            for d in range(8):
+                # the rays down, up, right, left, then the diagonals (1, 1), (1, -1), (-1, 1),
+                # (-1, -1); a runtime loop (one copy of its body in the kernel)
+                dr, dc = ray(d)
                 alive = 1
                 for k in range(1, c.view_range + 1):
                     rr = r + k * dr
@@ -445,9 +457,9 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 idx += 1
 
     return SimpleNamespace(
-        ti=ti, big=big, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
+        ti=ti, big=big, step=step, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
         is_cand=is_cand, bfs_cand=bfs_cand, slot_bfs=slot_bfs, slot_cand=slot_cand,
         nearest_at=nearest_at, nearest_first=nearest_first, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,
-        trace_unex=trace_unex, manhattan=manhattan, hash_cell=hash_cell, set_insert=set_insert,
+        trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )
