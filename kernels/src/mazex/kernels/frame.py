@@ -531,9 +531,9 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             r0 = c.pos[pb + 2 * i]
             c0 = c.pos[pb + 2 * i + 1]
             set_cell(c.known, c.unk, c.twos, ka, ua, r0 * w + c0, 0)
-            for d in ti.static(range(8)):
-                dr = ti.static((1, -1, 0, 0, 1, 1, -1, -1)[d])
-                dc = ti.static((0, 0, 1, -1, 1, -1, 1, -1)[d])
+            for d in range(8):
+                # a runtime loop over the rays (one copy of its body in the kernel)
+                dr, dc = k.ray(d)
                 for s in range(1, c.view_range + 1):
                     rr = r0 + s * dr
                     cc = c0 + s * dc
@@ -1006,14 +1006,15 @@ def set_table_size(cells: int) -> int:
 
 
 def _first_launch(launcher, args, what: str, forms: dict) -> None:
-    """Launch ``launcher`` for the first time in this process; if it is still compiling (or
-    loading from Taichi's cache) after a second, say so on stderr."""
+    """Launch ``launcher`` for the first time in this process; if it is still busy after three
+    seconds (loading from Taichi's cache takes about one; compiling takes tens), say on stderr
+    that it is compiling."""
     if launcher.fast is not None:
         launcher(*args)
         return
     names = ", ".join(f"{role} '{getattr(f.plugin, 'name', type(f).__name__)}'"
                       for role, f in forms.items())
-    timer = threading.Timer(1.0, lambda: print(
+    timer = threading.Timer(3.0, lambda: print(
         f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
         file=sys.stderr, flush=True))
     timer.daemon = True
