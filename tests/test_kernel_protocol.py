@@ -33,6 +33,11 @@ def test_kernels_and_the_engine_name_no_plugin():
     assert not hits, "\n".join(hits)
 
 
+#: built-ins with a numpy form only, as their docstrings and the README say (an assignment solver
+#: and per-agent geodesic regions): their runs take the step-by-step path for that part
+NUMPY_ONLY = {("selector", "hungarian"), ("selector", "minpos"), ("partitioner", "geodesic-voronoi")}
+
+
 def test_every_builtin_plugin_owns_its_kernel_form(registry):
     for kind in ("selector", "comm", "partitioner"):
         for name in registry.names(kind):
@@ -42,6 +47,9 @@ def test_every_builtin_plugin_owns_its_kernel_form(registry):
                 if kind == "comm":
                     plugin.setup(11, 11)
                 form = plugin.kernel_form()
+                if (kind, name) in NUMPY_ONLY:
+                    assert form is None, (kind, name)  # a new form: take it off the list
+                    continue
                 assert form is not None, (kind, name)
                 # the form's code sits in the plugin's own package
                 assert type(form).__module__.startswith(type(plugin).__module__), (kind, name)

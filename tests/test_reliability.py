@@ -176,7 +176,6 @@ def test_a_locked_directory_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("change,needle", [
-    (dict(partitioner="none"), "partitioner 'voronoi' (now 'none')"),
     (dict(view_range=3), "view_range 2 (now 3)"),
     (dict(seed=4), "seed 0 (now 4)"),
 ])
@@ -190,21 +189,31 @@ def test_a_directory_of_another_sweep_is_refused(tmp_path, change, needle):
     assert needle in str(err.value) and "use another --out" in str(err.value)
 
 
-def test_a_comm_mismatch_is_refused(tmp_path, registry):
+def test_another_comm_or_partitioner_grows_the_directory(tmp_path, registry):
+    """Partitioners and comm models are axes of a sweep (issue 12): a directory takes more of
+    them, the old runs kept, the new ones on the same seeds."""
     from mazex.core.plugins import Entry
 
     out = tmp_path / "s"
-    run_sweep(SPEC, out, workers=1)
+    first = run_sweep(SPEC, out, workers=1)
     base = registry.get("comm", "broadcast").cls
     registry.entries["comm"]["radio"] = Entry("comm", "radio", type("Radio", (base,), {"name": "radio"}),
                                               "test", "0")
     try:
         from dataclasses import replace
 
-        with pytest.raises(ExploreError, match=r"comm 'broadcast' \(now 'radio'\)"):
-            run_sweep(replace(SPEC, comm="radio"), out, workers=1, registry=registry)
+        more = run_sweep(replace(SPEC, comm="broadcast,radio"), out, workers=1, registry=registry)
+        assert (more.skipped, more.ran) == (first.total, first.total)
+        part = run_sweep(replace(SPEC, partitioner="none"), out, workers=1)
+        assert (part.skipped, part.ran) == (0, first.total)
     finally:
         del registry.entries["comm"]["radio"]
+    import pandas as pd
+
+    df = pd.read_parquet(out)
+    assert set(zip(df["partitioner"], df["comm"])) == {("voronoi", "broadcast"), ("voronoi", "radio"),
+                                                       ("none", "broadcast")}
+    assert (df.groupby("rep")["seed"].nunique() == 1).all()
 
 
 def test_a_corrupt_manifest_is_refused(tmp_path):

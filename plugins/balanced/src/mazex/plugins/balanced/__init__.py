@@ -56,6 +56,12 @@ class Balanced(Voronoi):
     name = "balanced"
     summary = "equal-size regions grown from the starts at one pace (Manhattan), each agent stopping at its share; merged as voronoi's"
 
+    def kernel_form(self):
+        from mazex.kernels.protocol import form_if_unchanged
+        from mazex.plugins.balanced.kernel import BalancedKernel
+
+        return form_if_unchanged(self, Voronoi, ("merge",), BalancedKernel)
+
     def initial(self, interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
         return balanced_owner(interior, starts)
 
