@@ -698,18 +698,20 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                           goal_known: i32, unk: u64, twos: u64, cunk: u64, tbits: u64,
                           seeds: i64, rounds: i32, ints: i32, floats: f64, seg_layout: i64,
                           p8: i8, p32: i32, p64: i64, pu64: u64, pf64: f64):
-            use_rank = ints[ti.static(fi("use_rank"))]
-            view_range = ints[ti.static(fi("view_range"))]
-            distinct = ints[ti.static(fi("distinct"))]
-            always = ints[ti.static(fi("always"))]
-            start_quirk = ints[ti.static(fi("start_quirk"))]
-            keep_central = ints[ti.static(fi("keep_central"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                use_rank = ints[ti.static(fi("use_rank"))]
+                view_range = ints[ti.static(fi("view_range"))]
+                distinct = ints[ti.static(fi("distinct"))]
+                always = ints[ti.static(fi("always"))]
+                start_quirk = ints[ti.static(fi("start_quirk"))]
+                keep_central = ints[ti.static(fi("keep_central"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 if active[n] != 0:
                     bits_run(context(n_agents=n_agents, h=h, w=w, known=known, central=central,
                                      unk=unk, twos=twos, cunk=cunk, ints=ints, floats=floats,
@@ -739,16 +741,18 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     dist: i32, queue: i32, unk: u64, twos: u64, cunk: u64, seeds: i64,
                     rounds: i32, ints: i32, floats: f64, seg_layout: i64, p8: i8, p32: i32,
                     p64: i64, pu64: u64, pf64: f64):
-            view_range = ints[ti.static(fi("view_range"))]
-            limit = ints[ti.static(fi("limit"))]
-            reset_stuck = ints[ti.static(fi("reset_stuck"))]
-            use_prank = ints[ti.static(fi("use_prank"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                view_range = ints[ti.static(fi("view_range"))]
+                limit = ints[ti.static(fi("limit"))]
+                reset_stuck = ints[ti.static(fi("reset_stuck"))]
+                use_prank = ints[ti.static(fi("use_prank"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 goal_steps_run(context(
                     view_range=view_range, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, n_agents=n_agents, h=h, w=w, known=known,
@@ -795,28 +799,30 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                   taken: i8, unex: i32, ustamp: i32, passno: i32, memb: i32, served: i32,
                   goal_known: i32, tbits: u64, seeds: i64, ints: i32, floats: f64,
                   seg_layout: i64, p8: i8, p32: i32, p64: i64, pu64: u64, pf64: f64):
-            use_rank = ints[ti.static(fi("use_rank"))]
-            view_range = ints[ti.static(fi("view_range"))]
-            distinct = ints[ti.static(fi("distinct"))]
-            always = ints[ti.static(fi("always"))]
-            keep_central = ints[ti.static(fi("keep_central"))]
-            limit = ints[ti.static(fi("limit"))]
-            reset_stuck = ints[ti.static(fi("reset_stuck"))]
-            use_prank = ints[ti.static(fi("use_prank"))]
-            union = ints[ti.static(fi("union"))]
-            stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
-            round_cap = ints[ti.static(fi("round_cap"))]
-            curve_cap = ints[ti.static(fi("curve_cap"))]
-            set_table = ints[ti.static(fi("set_table"))]
-            idle_limit = ints[ti.static(fi("idle_limit"))]
-            do_start = ints[ti.static(fi("do_start"))]
-            start_reselect = ints[ti.static(fi("start_reselect"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                use_rank = ints[ti.static(fi("use_rank"))]
+                view_range = ints[ti.static(fi("view_range"))]
+                distinct = ints[ti.static(fi("distinct"))]
+                always = ints[ti.static(fi("always"))]
+                keep_central = ints[ti.static(fi("keep_central"))]
+                limit = ints[ti.static(fi("limit"))]
+                reset_stuck = ints[ti.static(fi("reset_stuck"))]
+                use_prank = ints[ti.static(fi("use_prank"))]
+                union = ints[ti.static(fi("union"))]
+                stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
+                round_cap = ints[ti.static(fi("round_cap"))]
+                curve_cap = ints[ti.static(fi("curve_cap"))]
+                set_table = ints[ti.static(fi("set_table"))]
+                idle_limit = ints[ti.static(fi("idle_limit"))]
+                do_start = ints[ti.static(fi("do_start"))]
+                start_reselect = ints[ti.static(fi("start_reselect"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 whole_goal_run(context(
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
@@ -884,24 +890,26 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                        labels: i32, tabs: i32, dist: i32, queue: i32, unk: u64, twos: u64,
                        cunk: u64, seeds: i64, ints: i32, floats: f64, seg_layout: i64, p8: i8,
                        p32: i32, p64: i64, pu64: u64, pf64: f64):
-            use_rank = ints[ti.static(fi("use_rank"))]
-            view_range = ints[ti.static(fi("view_range"))]
-            limit = ints[ti.static(fi("limit"))]
-            reset_stuck = ints[ti.static(fi("reset_stuck"))]
-            union = ints[ti.static(fi("union"))]
-            stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
-            round_cap = ints[ti.static(fi("round_cap"))]
-            curve_cap = ints[ti.static(fi("curve_cap"))]
-            set_table = ints[ti.static(fi("set_table"))]
-            idle_limit = ints[ti.static(fi("idle_limit"))]
-            do_start = ints[ti.static(fi("do_start"))]
-            start_reselect = ints[ti.static(fi("start_reselect"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                use_rank = ints[ti.static(fi("use_rank"))]
+                view_range = ints[ti.static(fi("view_range"))]
+                limit = ints[ti.static(fi("limit"))]
+                reset_stuck = ints[ti.static(fi("reset_stuck"))]
+                union = ints[ti.static(fi("union"))]
+                stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
+                round_cap = ints[ti.static(fi("round_cap"))]
+                curve_cap = ints[ti.static(fi("curve_cap"))]
+                set_table = ints[ti.static(fi("set_table"))]
+                idle_limit = ints[ti.static(fi("idle_limit"))]
+                do_start = ints[ti.static(fi("do_start"))]
+                start_reselect = ints[ti.static(fi("start_reselect"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 whole_move_run(context(
                     use_rank=use_rank, view_range=view_range, limit=limit,
                     reset_stuck=reset_stuck, union=union, stop_when_idle=stop_when_idle,
