@@ -220,6 +220,13 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return n_near, best
 
     @ti.func
+    def beats(c: ti.template(), n, slot, x, score, best_s, best_rank):
+        # whether cell x, scoring score, beats the best so far (a higher score, or an equal one
+        # and a lower tie rank), and its tie rank
+        rk = tie_rank(c, n, slot, x)
+        return score > best_s or (score == best_s and rk < best_rank), rk
+
+    @ti.func
     def tie_rank(c: ti.template(), n, slot, x):
         # the tie rank of cell x for member slot: its region's set-order rank, or row-major
         rk = x
@@ -459,7 +466,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
     return SimpleNamespace(
         ti=ti, big=big, step=step, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
         is_cand=is_cand, bfs_cand=bfs_cand, slot_bfs=slot_bfs, slot_cand=slot_cand,
-        nearest_at=nearest_at, nearest_first=nearest_first, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,
+        nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )

@@ -41,8 +41,8 @@ class CuJgrKernel(SelectorKernel):
                     gain = ti.cast(u, ti.f64) / pi_r2
                     score = gain - lam * ti.cast(c.dist[db + x] + 1, ti.f64) / top_len
                     if score > -1.0:
-                        rk = k.tie_rank(c, n, slot, x)
-                        if score > best_s or (score == best_s and rk < best_rank):
+                        better, rk = k.beats(c, n, slot, x, score, best_s, best_rank)
+                        if better:
                             best_s = score
                             best_rank = rk
                             best = x

@@ -52,8 +52,8 @@ class CuLvpKernel(SelectorKernel):
                         r = ti.raw_div(x, c.w)
                         m = k.manhattan(c, n, -1, r, x - r * c.w)
                         score = ti.cast(m, ti.f64) / t_mnm + lam * (ti.cast(c.p64[ub + x], ti.f64) / t_jgr)
-                        rk = k.tie_rank(c, n, slot, x)
-                        if score > best_s or (score == best_s and rk < best_rank):
+                        better, rk = k.beats(c, n, slot, x, score, best_s, best_rank)
+                        if better:
                             best_s = score
                             best_rank = rk
                             best = x

@@ -21,8 +21,8 @@ class CuMnmKernel(SelectorKernel):
                 if x >= 0:
                     r = ti.raw_div(x, c.w)
                     score = ti.cast(k.manhattan(c, n, slot, r, x - r * c.w), ti.f64)
-                    rk = k.tie_rank(c, n, slot, x)
-                    if score > best_s or (score == best_s and rk < best_rank):
+                    better, rk = k.beats(c, n, slot, x, score, best_s, best_rank)
+                    if better:
                         best_s = score
                         best_rank = rk
                         best = x
