@@ -146,3 +146,36 @@ def test_explore_run_loads_only_the_whole_run_kernel(selector):
     whole = "run_k" if selector != "hedac" else "move_run_k"
     assert whole in seen
     assert set(seen) <= {"walk_k", "untrap_k", "bfs_k", whole}, seen
+
+
+def test_a_kernel_form_that_does_not_compile_is_the_plugins_error_in_one_line():
+    from mazex.core import PluginError
+    from mazex.kernels.protocol import SelectorKernel
+
+    reg, cls = _farthest_registry()
+
+    class Broken(SelectorKernel):
+        def build(self, k):
+            ti = k.ti
+
+            @ti.func
+            def choose(c: ti.template(), n, slot, use, stamp, first):
+                return c.no_such_array[n]  # the context has no such array
+
+            self.choose = choose
+
+    class BrokenBuild(SelectorKernel):
+        def build(self, k):
+            raise ValueError("no pieces")
+
+    for form, words in ((Broken, "failed to compile"), (BrokenBuild, "failed to build: ValueError: no pieces")):
+        class Mine(cls):
+            name = "mine"
+
+            def kernel_form(self, _form=form):
+                return _form(self)
+
+        reg.entries["selector"]["mine"] = Entry("selector", "mine", Mine, "test", "0")
+        with pytest.raises(PluginError) as err:
+            run_batch(ExperimentConfig(selector="mine", agents=2, size=9), [0], registry=reg)
+        assert words in str(err.value) and "'mine'" in str(err.value), str(err.value)

@@ -8,6 +8,7 @@ depend on the batch it ran in.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -34,9 +35,19 @@ from mazex.core.errors import PluginError
 from mazex.core.streams import World
 from mazex.kernels import group_merge, plan, sense
 from mazex.kernels.frame import AgentSteps, GoalUpdate, Reassign, SetRanks, WholeRun
+from mazex.kernels.protocol import KernelFormError
 from mazex.kernels.ops import _order
 
 _BIG = np.iinfo(np.int32).max
+
+
+@contextlib.contextmanager
+def _kernel_errors():
+    """A plugin's kernel form that fails to build or compile is that plugin's error."""
+    try:
+        yield
+    except KernelFormError as exc:
+        raise PluginError(str(exc)) from exc
 _NEIGH = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
@@ -144,6 +155,12 @@ class Engine:
         self._ranks = None
         self.target = self.s.target = self._target_area()
         self.target_cells = self.target.reshape(B, -1).sum(axis=1)
+        with _kernel_errors():
+            self._set_up_kernels(selector, partitioner, comm, options)
+
+    def _set_up_kernels(self, selector, partitioner, comm, options) -> None:
+        """The kernels the plugins' kernel forms allow (see :class:`ModelOptions`)."""
+        B, A, H, W = self.B, self.A, self.H, self.W
         # the plugins' kernel forms (mazex.kernels.protocol) put their rules inside the kernels
         sform = selector.kernel_form() if options.fused else None
         cform = comm.kernel_form() if options.fused else None
@@ -321,9 +338,10 @@ class Engine:
         :mod:`mazex.kernels.fused`); returns ``(B,)`` bool, whether any agent moved."""
         s = self.s
         t = time.perf_counter()
-        moved = self._steps(s.known, s.central, s.truth, s.pos, s.goal, s.steps_off, s.moves,
-                            s.comm_bits, s.active, seeds=self.seeds, rounds=s.rounds,
-                            **self._move_rules())
+        with _kernel_errors():
+            moved = self._steps(s.known, s.central, s.truth, s.pos, s.goal, s.steps_off, s.moves,
+                                s.comm_bits, s.active, seeds=self.seeds, rounds=s.rounds,
+                                **self._move_rules())
         self._tick("agent steps", t)
         return moved
 
@@ -340,15 +358,8 @@ class Engine:
             ranks = self._rank if self._fused_set_order else None  # the launch fills them
         else:
             ranks = self._set_ranks() if self._fused_set_order else None
-        curve = self._loop(s, self.target, self.target_cells, ranks, limit=rules["limit"],
-                           reset_stuck=rules["reset_stuck"], order=rules["order"],
-                           prank=rules["rank"], union=bool(self.selector.region_union),
-                           stop_when_idle=self.options.stop_when_idle, round_cap=self.round_cap,
-                           seeds=self.seeds, idle_limit=self.selector.idle_round_limit,
-                           distinct=bool(self.selector.distinct_goals),
-                           always=bool(self.selector.reselect_every_round),
-                           keep_central=self.selector.keep_goal_map == "central",
-                           start=start, start_reselect=self.options.start_reselect)
+        with _kernel_errors():
+            curve = self._whole_run(s, ranks, rules, start)
         self._rank_region = None  # the kernel kept the ranks; recompute if asked again
         elapsed = time.perf_counter() - t0
         if self.profile is not None:
@@ -364,6 +375,18 @@ class Engine:
             cov = curve[:, first:last] / np.maximum(self.target_cells, 1)[:, None]
             ended = np.arange(first, last)[None, :] >= s.rounds[:, None]
             s.coverage.extend(np.ascontiguousarray(np.where(ended, np.nan, cov).T))
+
+    def _whole_run(self, s, ranks, rules, start: bool) -> np.ndarray:
+        """The whole-run launch (:class:`WholeRun`); returns its coverage curve."""
+        return self._loop(s, self.target, self.target_cells, ranks, limit=rules["limit"],
+                          reset_stuck=rules["reset_stuck"], order=rules["order"],
+                          prank=rules["rank"], union=bool(self.selector.region_union),
+                          stop_when_idle=self.options.stop_when_idle, round_cap=self.round_cap,
+                          seeds=self.seeds, idle_limit=self.selector.idle_round_limit,
+                          distinct=bool(self.selector.distinct_goals),
+                          always=bool(self.selector.reselect_every_round),
+                          keep_central=self.selector.keep_goal_map == "central",
+                          start=start, start_reselect=self.options.start_reselect)
 
     def _reassign(self, active: np.ndarray) -> np.ndarray | None:
         """Region reassignment (SPEC 6); with the fused kernel it also returns ``(B,)`` the
@@ -415,12 +438,14 @@ class Engine:
         t = time.perf_counter()
         inr = checks.in_range(self.comm, self._call(self.comm.in_range, s.pos), self.B, self.A)
         start_quirk = initial and self.options.start_reselect
-        self._fused(s.known, s.central, s.region, self.target, s.pos, s.goal, inr, active,
-                    self._set_ranks() if self._fused_set_order else None,
-                    distinct=bool(self.selector.distinct_goals),
-                    always=bool(self.selector.reselect_every_round or start_quirk),
-                    start_quirk=start_quirk, keep_central=self.selector.keep_goal_map == "central",
-                    seeds=self.seeds, rounds=s.rounds)
+        with _kernel_errors():
+            self._fused(s.known, s.central, s.region, self.target, s.pos, s.goal, inr, active,
+                        self._set_ranks() if self._fused_set_order else None,
+                        distinct=bool(self.selector.distinct_goals),
+                        always=bool(self.selector.reselect_every_round or start_quirk),
+                        start_quirk=start_quirk,
+                        keep_central=self.selector.keep_goal_map == "central",
+                        seeds=self.seeds, rounds=s.rounds)
         self._tick("selection", t)
 
     def _goal_update(self, active: np.ndarray, initial: bool = False) -> None:

@@ -37,7 +37,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from mazex.kernels import primitives
-from mazex.kernels.protocol import KernelForm, pack_scalars
+from mazex.kernels.protocol import KernelForm, KernelFormError, pack_scalars
 from mazex.kernels.runtime import configured_threads, ensure_init
 
 # the context is a plain Python object made while Taichi traces a kernel
@@ -354,8 +354,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     sel = forms.get("selector")
     comm = forms.get("comm")
     part = forms.get("partitioner")
-    for f in forms.values():
-        f.build(kk)
+    for role, f in forms.items():
+        try:
+            f.build(kk)
+        except Exception as exc:
+            raise KernelFormError(f"{role} '{_name(f)}' kernel form failed to build: "
+                                  f"{type(exc).__name__}: {exc}") from exc
     goal_mode = sel is not None and sel.mode == "goal"
     move_mode = sel is not None and sel.mode == "move"
     big = k.big
@@ -1011,8 +1015,7 @@ def _first_launch(launcher, args, what: str, forms: dict) -> None:
     if launcher.fast is not None:
         launcher(*args)
         return
-    names = ", ".join(f"{role} '{getattr(f.plugin, 'name', type(f).__name__)}'"
-                      for role, f in forms.items())
+    names = ", ".join(f"{role} '{_name(f)}'" for role, f in forms.items())
     timer = threading.Timer(3.0, lambda: print(
         f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
         file=sys.stderr, flush=True))
@@ -1020,8 +1023,16 @@ def _first_launch(launcher, args, what: str, forms: dict) -> None:
     timer.start()
     try:
         launcher(*args)
+    except Exception as exc:  # Taichi's errors name the failing line last
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        raise KernelFormError(f"the {what} kernel for {names} failed to compile: "
+                              f"{type(exc).__name__}: {lines[-1] if lines else ''}") from exc
     finally:
         timer.cancel()
+
+
+def _name(form) -> str:
+    return getattr(form.plugin, "name", type(form).__name__)
 
 
 class _Part:

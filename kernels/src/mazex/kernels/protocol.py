@@ -39,6 +39,11 @@ from typing import Any
 import numpy as np
 
 
+class KernelFormError(RuntimeError):
+    """A plugin's kernel form failed to build or to compile (the engine reports it as the plugin's
+    error, in one line)."""
+
+
 class KernelForm:
     """What every kernel form shares. ``plugin`` is the plugin instance it belongs to; ``role``
     (``"selector"``, ``"comm"`` or ``"partitioner"``) is set by the frame."""
