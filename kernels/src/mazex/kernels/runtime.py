@@ -68,6 +68,7 @@ def ensure_init(threads: int | None = None):
                 ti.init(**kwargs)
                 if os.environ.get("MAZEX_TAICHI_FULL_ERRORS", "0") == "0":
                     _short_source_positions()
+                    _remembered_sources()
             _state.update(ti=ti, pid=os.getpid(), threads=threads)
     return _state["ti"]
 
@@ -81,7 +82,8 @@ def _short_source_positions() -> None:
     ``textwrap``: about half of the Python time of a first launch. This keeps the file, the line
     and the source line of each node (what an error message needs to point at the code) and
     drops the wrapped caret lines under it. The compiled code, and so the cache key, do not
-    change. ``MAZEX_TAICHI_FULL_ERRORS=1`` keeps Taichi's own texts."""
+    change. ``MAZEX_TAICHI_FULL_ERRORS=1`` keeps Taichi's own texts (and its source look-ups,
+    :func:`_remembered_sources`)."""
     from taichi.lang.ast import ast_transformer_utils as utils
 
     def source_position(self, node):
@@ -90,6 +92,48 @@ def _short_source_positions() -> None:
         return f'File "{self.file}", line {line}, in {self.func.func.__name__}:\n{src}\n'
 
     utils.ASTTransformerContext.get_pos_info = source_position
+
+
+def _remembered_sources() -> None:
+    """Look up each Taichi function's source once per process.
+
+    Taichi inlines a ``ti.func`` at every call site, and at each one it asks ``inspect`` again for
+    the function's file and source lines (``inspect.getmodule`` walks every loaded module, and
+    finding the end of the function tokenizes its file): about 0.3 s of a whole-run kernel's
+    first launch. The source of a function does not change while a process runs, so the answers
+    are kept per function. Likewise each ``@ti.func`` decoration reads its caller's source to
+    tell whether it sits in a class body; the frame's locals say so at once. The traced kernel is
+    the same; ``MAZEX_TAICHI_FULL_ERRORS=1`` leaves Taichi as it is."""
+    from taichi.lang import kernel_impl
+
+    file_of, lines_of = kernel_impl.getsourcefile, kernel_impl.getsourcelines
+    files: dict = {}
+    lines: dict = {}
+
+    def getsourcefile(obj):
+        if obj not in files:
+            files[obj] = file_of(obj)
+        return files[obj]
+
+    def getsourcelines(obj):
+        if obj not in lines:
+            lines[obj] = lines_of(obj)
+        src, start = lines[obj]
+        return list(src), start
+
+    kernel_impl.getsourcefile, kernel_impl.getsourcelines = getsourcefile, getsourcelines
+
+    def inside_class(level_of_class_stackframe):
+        # whether the decorated function is defined in a class body (that frame's locals hold
+        # the class's __module__ and __qualname__), without reading the source: Taichi's own
+        # check reads the caller's source lines for every decorated function (about 1 ms each)
+        try:
+            frame = sys._getframe(level_of_class_stackframe)
+        except ValueError:
+            return False
+        return "__module__" in frame.f_locals and "__qualname__" in frame.f_locals
+
+    kernel_impl._inside_class = inside_class
 
 
 def configured_threads() -> int | None:
