@@ -230,8 +230,8 @@ def run(
     profile: Annotated[bool, typer.Option(help="also report the seconds spent in each phase")] = False,
     batch: Annotated[int, typer.Option(help="run seeds seed..seed+N-1 as one batch (with --profile)")] = 1,
     fused: Annotated[bool, typer.Option(
-        help="built-in selectors: the whole goal update as one kernel launch a round (same results "
-             "as --no-fused, their numpy select per agent)")] = True,
+        help="run the plugins' kernel forms (whole runs in one kernel launch); --no-fused: the "
+             "step-by-step numpy path, every plugin method called (the same results)")] = True,
     run_timeout: Annotated[float, typer.Option(
         help="stop the run after this many seconds, one line and exit code 1 (0: no limit)")] = 0.0,
     quiet_: QuietOpt = False,

@@ -335,7 +335,7 @@ class Engine:
 
     def fused_steps(self) -> np.ndarray:
         """Agent steps ``0 .. A-1`` of every active run in one kernel launch (see
-        :mod:`mazex.kernels.fused`); returns ``(B,)`` bool, whether any agent moved."""
+        :mod:`mazex.kernels.frame`); returns ``(B,)`` bool, whether any agent moved."""
         s = self.s
         t = time.perf_counter()
         with _kernel_errors():
