@@ -37,7 +37,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from mazex.kernels import primitives
-from mazex.kernels.protocol import KernelForm, pack_scalars
+from mazex.kernels.protocol import KernelForm, KernelFormError, pack_scalars
 from mazex.kernels.runtime import configured_threads, ensure_init
 
 # the context is a plain Python object made while Taichi traces a kernel
@@ -354,8 +354,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     sel = forms.get("selector")
     comm = forms.get("comm")
     part = forms.get("partitioner")
-    for f in forms.values():
-        f.build(kk)
+    for role, f in forms.items():
+        try:
+            f.build(kk)
+        except Exception as exc:
+            raise KernelFormError(f"{role} '{_name(f)}' kernel form failed to build: "
+                                  f"{type(exc).__name__}: {exc}") from exc
     goal_mode = sel is not None and sel.mode == "goal"
     move_mode = sel is not None and sel.mode == "move"
     big = k.big
@@ -707,18 +711,20 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                           goal_known: i32, unk: u64, twos: u64, cunk: u64, tbits: u64,
                           seeds: i64, rounds: i32, ints: i32, floats: f64, seg_layout: i64,
                           p8: i8, p32: i32, p64: i64, pu64: u64, pf64: f64):
-            use_rank = ints[ti.static(fi("use_rank"))]
-            view_range = ints[ti.static(fi("view_range"))]
-            distinct = ints[ti.static(fi("distinct"))]
-            always = ints[ti.static(fi("always"))]
-            start_quirk = ints[ti.static(fi("start_quirk"))]
-            keep_central = ints[ti.static(fi("keep_central"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                use_rank = ints[ti.static(fi("use_rank"))]
+                view_range = ints[ti.static(fi("view_range"))]
+                distinct = ints[ti.static(fi("distinct"))]
+                always = ints[ti.static(fi("always"))]
+                start_quirk = ints[ti.static(fi("start_quirk"))]
+                keep_central = ints[ti.static(fi("keep_central"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 if active[n] != 0:
                     bits_run(context(n_agents=n_agents, h=h, w=w, known=known, central=central,
                                      unk=unk, twos=twos, cunk=cunk, ints=ints, floats=floats,
@@ -748,16 +754,18 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     dist: i32, queue: i32, unk: u64, twos: u64, cunk: u64, seeds: i64,
                     rounds: i32, ints: i32, floats: f64, seg_layout: i64, p8: i8, p32: i32,
                     p64: i64, pu64: u64, pf64: f64):
-            view_range = ints[ti.static(fi("view_range"))]
-            limit = ints[ti.static(fi("limit"))]
-            reset_stuck = ints[ti.static(fi("reset_stuck"))]
-            use_prank = ints[ti.static(fi("use_prank"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                view_range = ints[ti.static(fi("view_range"))]
+                limit = ints[ti.static(fi("limit"))]
+                reset_stuck = ints[ti.static(fi("reset_stuck"))]
+                use_prank = ints[ti.static(fi("use_prank"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 goal_steps_run(context(
                     view_range=view_range, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, n_agents=n_agents, h=h, w=w, known=known,
@@ -804,28 +812,30 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                   taken: i8, unex: i32, ustamp: i32, passno: i32, memb: i32, served: i32,
                   goal_known: i32, tbits: u64, seeds: i64, ints: i32, floats: f64,
                   seg_layout: i64, p8: i8, p32: i32, p64: i64, pu64: u64, pf64: f64):
-            use_rank = ints[ti.static(fi("use_rank"))]
-            view_range = ints[ti.static(fi("view_range"))]
-            distinct = ints[ti.static(fi("distinct"))]
-            always = ints[ti.static(fi("always"))]
-            keep_central = ints[ti.static(fi("keep_central"))]
-            limit = ints[ti.static(fi("limit"))]
-            reset_stuck = ints[ti.static(fi("reset_stuck"))]
-            use_prank = ints[ti.static(fi("use_prank"))]
-            union = ints[ti.static(fi("union"))]
-            stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
-            round_cap = ints[ti.static(fi("round_cap"))]
-            curve_cap = ints[ti.static(fi("curve_cap"))]
-            set_table = ints[ti.static(fi("set_table"))]
-            idle_limit = ints[ti.static(fi("idle_limit"))]
-            do_start = ints[ti.static(fi("do_start"))]
-            start_reselect = ints[ti.static(fi("start_reselect"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                use_rank = ints[ti.static(fi("use_rank"))]
+                view_range = ints[ti.static(fi("view_range"))]
+                distinct = ints[ti.static(fi("distinct"))]
+                always = ints[ti.static(fi("always"))]
+                keep_central = ints[ti.static(fi("keep_central"))]
+                limit = ints[ti.static(fi("limit"))]
+                reset_stuck = ints[ti.static(fi("reset_stuck"))]
+                use_prank = ints[ti.static(fi("use_prank"))]
+                union = ints[ti.static(fi("union"))]
+                stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
+                round_cap = ints[ti.static(fi("round_cap"))]
+                curve_cap = ints[ti.static(fi("curve_cap"))]
+                set_table = ints[ti.static(fi("set_table"))]
+                idle_limit = ints[ti.static(fi("idle_limit"))]
+                do_start = ints[ti.static(fi("do_start"))]
+                start_reselect = ints[ti.static(fi("start_reselect"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 whole_goal_run(context(
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
@@ -893,24 +903,26 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                        labels: i32, tabs: i32, dist: i32, queue: i32, unk: u64, twos: u64,
                        cunk: u64, seeds: i64, ints: i32, floats: f64, seg_layout: i64, p8: i8,
                        p32: i32, p64: i64, pu64: u64, pf64: f64):
-            use_rank = ints[ti.static(fi("use_rank"))]
-            view_range = ints[ti.static(fi("view_range"))]
-            limit = ints[ti.static(fi("limit"))]
-            reset_stuck = ints[ti.static(fi("reset_stuck"))]
-            union = ints[ti.static(fi("union"))]
-            stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
-            round_cap = ints[ti.static(fi("round_cap"))]
-            curve_cap = ints[ti.static(fi("curve_cap"))]
-            set_table = ints[ti.static(fi("set_table"))]
-            idle_limit = ints[ti.static(fi("idle_limit"))]
-            do_start = ints[ti.static(fi("do_start"))]
-            start_reselect = ints[ti.static(fi("start_reselect"))]
-            n_agents = ints[ti.static(fi("n_agents"))]
-            h = ints[ti.static(fi("h"))]
-            w = ints[ti.static(fi("w"))]
             n_runs = active.shape[0]
             ti.loop_config(serialize=serial)
             for n in range(n_runs):
+                # the scalars read inside the loop: locals of the loop body, which the
+                # compiler keeps in registers (one from outside is reloaded after every store)
+                use_rank = ints[ti.static(fi("use_rank"))]
+                view_range = ints[ti.static(fi("view_range"))]
+                limit = ints[ti.static(fi("limit"))]
+                reset_stuck = ints[ti.static(fi("reset_stuck"))]
+                union = ints[ti.static(fi("union"))]
+                stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
+                round_cap = ints[ti.static(fi("round_cap"))]
+                curve_cap = ints[ti.static(fi("curve_cap"))]
+                set_table = ints[ti.static(fi("set_table"))]
+                idle_limit = ints[ti.static(fi("idle_limit"))]
+                do_start = ints[ti.static(fi("do_start"))]
+                start_reselect = ints[ti.static(fi("start_reselect"))]
+                n_agents = ints[ti.static(fi("n_agents"))]
+                h = ints[ti.static(fi("h"))]
+                w = ints[ti.static(fi("w"))]
                 whole_move_run(context(
                     use_rank=use_rank, view_range=view_range, limit=limit,
                     reset_stuck=reset_stuck, union=union, stop_when_idle=stop_when_idle,
@@ -1012,8 +1024,7 @@ def _first_launch(launcher, args, what: str, forms: dict) -> None:
     if launcher.fast is not None:
         launcher(*args)
         return
-    names = ", ".join(f"{role} '{getattr(f.plugin, 'name', type(f).__name__)}'"
-                      for role, f in forms.items())
+    names = ", ".join(f"{role} '{_name(f)}'" for role, f in forms.items())
     timer = threading.Timer(3.0, lambda: print(
         f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
         file=sys.stderr, flush=True))
@@ -1021,8 +1032,16 @@ def _first_launch(launcher, args, what: str, forms: dict) -> None:
     timer.start()
     try:
         launcher(*args)
+    except Exception as exc:  # Taichi's errors name the failing line last
+        lines = [line.strip() for line in str(exc).splitlines() if line.strip()]
+        raise KernelFormError(f"the {what} kernel for {names} failed to compile: "
+                              f"{type(exc).__name__}: {lines[-1] if lines else ''}") from exc
     finally:
         timer.cancel()
+
+
+def _name(form) -> str:
+    return getattr(form.plugin, "name", type(form).__name__)
 
 
 class _Part:
