@@ -14,6 +14,26 @@ def registry():
     return default_registry()
 
 
+def within(pos, comm_range):
+    """``(N, A, A)`` bool: agents within Manhattan distance ``comm_range`` (broadcast's rule)."""
+    pos = np.asarray(pos)
+    return np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1) <= comm_range
+
+
+def broadcast_exchange(known, pos, comm_range, active=None):
+    """The kernels' map exchange among the pairs within ``comm_range``."""
+    from mazex.kernels import exchange_maps
+
+    return exchange_maps(known, pos, within(pos, comm_range), active)
+
+
+def broadcast_ref(known, pos, comm_range, active=None):
+    """The same exchange, by the numpy reference."""
+    from mazex.kernels import reference as ref
+
+    return ref.exchange_ref(known, pos, within(pos, comm_range), active)
+
+
 def grid_from(text: str) -> np.ndarray:
     """``#`` wall, ``.`` free -> int8 grid."""
     rows = [line.strip() for line in text.strip().splitlines()]

@@ -13,22 +13,11 @@ import numpy as np
 import pytest
 
 from mazex.core.regions import merge_groups
-from mazex.kernels import exchange_maps, region_merge
+from mazex.kernels import region_merge
 from mazex.kernels import reference as ref
 
+from conftest import broadcast_exchange, broadcast_ref
 
-def broadcast_exchange(known, pos, comm_range, active=None):
-    """The exchange among pairs within Manhattan distance ``comm_range`` (broadcast's rule)."""
-    return exchange_maps(known, pos, within(pos, comm_range), active)
-
-
-def broadcast_ref(known, pos, comm_range, active=None):
-    return ref.exchange_ref(known, pos, within(np.asarray(pos), comm_range), active)
-
-
-def within(pos, comm_range):
-    pos = np.asarray(pos)
-    return np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1) <= comm_range
 
 VALUES = np.array([-1, 0, 1, 2], dtype=np.int8)
 SHAPES = ((1, 1), (1, 5), (3, 7), (8, 8), (4, 16), (1, 64), (5, 13), (9, 9), (8, 17), (31, 31))

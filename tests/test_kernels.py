@@ -3,22 +3,11 @@
 import numpy as np
 import pytest
 
-from mazex.kernels import bfs, exchange_maps, heat_field, trace_path, trace_sums
+from mazex.kernels import bfs, heat_field, trace_path, trace_sums
 from mazex.kernels import reference as ref
 
+from conftest import broadcast_exchange, broadcast_ref
 
-def broadcast_exchange(known, pos, comm_range, active=None):
-    """The exchange among pairs within Manhattan distance ``comm_range`` (broadcast's rule)."""
-    return exchange_maps(known, pos, within(pos, comm_range), active)
-
-
-def broadcast_ref(known, pos, comm_range, active=None):
-    return ref.exchange_ref(known, pos, within(np.asarray(pos), comm_range), active)
-
-
-def within(pos, comm_range):
-    pos = np.asarray(pos)
-    return np.abs(pos[:, :, None, :] - pos[:, None, :, :]).sum(axis=-1) <= comm_range
 
 from conftest import grid_from
 
