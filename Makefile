@@ -1,6 +1,8 @@
 # The two quick-start commands: `make run` and `make test`. Both create .venv at the repo root when
 # it is missing and install every distribution of this repo with pinned third-party versions, then
-# compile every kernel once into Taichi's cache (python -m mazex.core.warm).
+# compile every kernel once into Taichi's cache (python -m mazex.core.warm). The sources are compiled
+# to bytecode too: editable installs get none, and where PYTHONDONTWRITEBYTECODE is set Python would
+# compile them again in every process (about 0.07 s of each explore run).
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -16,6 +18,7 @@ $(STAMP): requirements.lock $(PYPROJECTS)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.lock
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach d,$(DISTS),-e $(d))
+	$(PY) -m compileall -q $(foreach d,$(DISTS),$(d)/src) >/dev/null
 	$(PY) -m mazex.core.warm
 	touch $(STAMP)
 
