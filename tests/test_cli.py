@@ -147,9 +147,33 @@ def test_profile_reports_every_phase_for_a_batch():
     assert strip(fused.stdout) == strip(plain.stdout)
     r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile", "--no-fused")
     assert r.exit_code == 0 and "heat field" in r.stdout
-    r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile")
+    r = invoke("run", "--selector", "hedac", "--size", "11", "--agents", "2", "--profile", "--fused")
     assert r.exit_code == 0 and "whole rounds (fused)" in r.stdout
     assert invoke("run", "--batch", "2").exit_code == 2
+
+
+def test_a_single_small_run_takes_the_step_path_unless_asked():
+    """First result fast (issue 11): with no path asked for, one run on at most 32 x 32 cells
+    takes the step path (no whole-run kernel to load, about 0.7 s a process), a larger run or a
+    batch the fused path; ``--fused``/``--no-fused`` choose. The results are the same."""
+    from mazex.core.experiment import QUICK_RUN_CELLS, single_run_path
+
+    assert QUICK_RUN_CELLS == 1024
+    assert not single_run_path(31, 31) and not single_run_path(32, 32) and single_run_path(33, 33)
+    small = ("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--json")
+    phases = lambda r: set(json.loads(r.stdout)["profile"]["seconds"])  # noqa: E731
+    auto, fused = invoke(*small), invoke(*small, "--fused")
+    assert auto.exit_code == 0 and fused.exit_code == 0, auto.output + fused.output
+    assert "whole rounds (fused)" not in phases(auto) and "sensing" in phases(auto)
+    assert "whole rounds (fused)" in phases(fused)
+    batch = invoke(*small, "--batch", "2")
+    assert "whole rounds (fused)" in phases(batch)
+    large = invoke("run", "--selector", "nf", "--size", "33", "--agents", "2", "--profile", "--json")
+    assert large.exit_code == 0, large.output
+    assert "whole rounds (fused)" in phases(large)
+    timing = ("compute_seconds", "exploration_time", "profile")
+    strip = lambda r: {k: v for k, v in json.loads(r.stdout).items() if k not in timing}  # noqa: E731
+    assert strip(auto) == strip(fused)
 
 
 def test_bench_prints_a_throughput_table():

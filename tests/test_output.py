@@ -76,7 +76,7 @@ def test_profile_without_fused_has_no_fused_note():
     for selector in ("hedac", "nf"):
         r = invoke("run", "--profile", "--no-fused", "--size", "9", "--selector", selector)
         assert r.exit_code == 0 and "fused" not in r.stdout, r.stdout
-    r = invoke("run", "--profile", "--size", "9", "--selector", "nf")
+    r = invoke("run", "--profile", "--fused", "--size", "9", "--selector", "nf")
     assert "fused" in r.stdout  # the note stays where it is true
 
 

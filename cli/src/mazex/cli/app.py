@@ -7,6 +7,7 @@ is one line on stderr and exit code 2; a plugin that raises is one line and exit
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 import math
 import os
 import sys
@@ -18,7 +19,9 @@ import typer
 from typer.core import TyperGroup
 
 from mazex.core import ExperimentConfig, ExploreError, ModelOptions, PluginError
-from mazex.core.experiment import default_selector, load_kernels, run_batch
+from mazex.core.experiment import (QUICK_RUN_CELLS, default_selector, load_kernels, run_batch,
+                                   single_run_path)
+from mazex.core.maze import grid_shape
 from mazex.core.maps import load_map, map_config, map_factory, parse_starts
 from mazex.core.plugins import default_registry
 
@@ -249,9 +252,12 @@ def run(
     animate: Annotated[Optional[str], typer.Option(help="also write an animated GIF of the run (a .gif file)")] = None,
     profile: Annotated[bool, typer.Option(help="also report the seconds spent in each phase")] = False,
     batch: Annotated[int, typer.Option(help="run seeds seed..seed+N-1 as one batch (with --profile)")] = 1,
-    fused: Annotated[bool, typer.Option(
+    fused: Annotated[Optional[bool], typer.Option(
         help="run the plugins' kernel forms (whole runs in one kernel launch); --no-fused: the "
-             "step-by-step numpy path, every plugin method called (the same results)")] = True,
+             "step-by-step numpy path, every plugin method called (the same results). Default: "
+             "a single run on at most 32 x 32 cells takes the step path (its result comes sooner: "
+             "no whole-run kernel to load), anything larger the fused path",
+        show_default=False)] = None,
     run_timeout: Annotated[float, typer.Option(
         help="stop the run after this many seconds, one line and exit code 1 (0: no limit)")] = 0.0,
     quiet_: QuietOpt = False,
@@ -304,7 +310,7 @@ def run(
         faults=faults, faults_params=given["faults"],
         options=ModelOptions(view_range=view_range,
                              revisit_limit=None if revisit_limit < 0 else revisit_limit,
-                             round_cap=round_cap or None, fused=fused),
+                             round_cap=round_cap or None, fused=fused is not False),
     )
     factory, spec = None, None
     if map_path is not None:
@@ -316,6 +322,13 @@ def run(
             note(f"note: map {spec.name}: {text}")
     elif starts is not None:
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
+    if fused is None and batch == 1:
+        rows, cols = spec.grid.shape if spec is not None else grid_shape(config.size)
+        if not single_run_path(rows, cols):
+            config = replace(config, options=replace(config.options, fused=False))
+            if verbose():
+                typer.echo(f"step-by-step path: one run on {rows} x {cols} cells (at most "
+                           f"{QUICK_RUN_CELLS}; --fused for the whole-run kernel)", err=True)
     if not 0 <= run_timeout < math.inf:
         raise ExploreError(f"run timeout must be 0 (none) or a positive number of seconds, got {run_timeout}")
     from mazex.core.study.timeouts import RunTimeout, load_limit, time_limit, timeout_text

@@ -137,6 +137,25 @@ def _load_key(config: ExperimentConfig, plugins: tuple, shape: tuple, hooks: tup
             hooks)
 
 
+#: The largest grid (cells) on which a single run, with no path asked for, takes the step-by-step
+#: path (:func:`single_run_path`).
+QUICK_RUN_CELLS = 32 * 32
+
+
+def single_run_path(rows: int, cols: int) -> bool:
+    """Whether one run on a ``rows x cols`` grid should take the fused path (``True``) or the
+    step-by-step path (``False``) when the caller has not chosen: ``explore run``'s default.
+
+    Both give the same results; they differ in what a fresh process must load first. The fused
+    path's whole-run kernel takes about 0.7 s to load in each process (Taichi traces its Python,
+    then optimises and compiles the cached LLVM IR again), while a whole run on the step path of
+    a 31 x 31 grid takes 0.1-0.6 s, its small kernels included. So a single run on at most
+    :data:`QUICK_RUN_CELLS` cells gets its result sooner on the step path; any larger run, and
+    every batch and sweep, on the fused path.
+    """
+    return rows * cols > QUICK_RUN_CELLS
+
+
 def load_kernels(config: ExperimentConfig, seed: int, registry: Registry | None = None,
                  maze_factory: MazeFactory | None = None, on_step: bool = False,
                  on_round: bool = False) -> float:
