@@ -5,6 +5,9 @@ import pytest
 
 # one Taichi thread: the kernel variant `make` compiles (tests/test_kernel_protocol.py runs two)
 os.environ.setdefault("MAZEX_THREADS", "1")
+# every call takes the kernel, so that the tests comparing kernels with their references compare
+# the kernels (tests/test_maze.py checks the Python-first tier of mazex.kernels.tiers itself)
+os.environ.setdefault("MAZEX_PYTHON_FIRST", "0")
 
 
 @pytest.fixture(scope="session")

@@ -105,3 +105,32 @@ def test_walk_and_untrap_kernels_match_the_python_steps(reenter):
             assert np.array_equal(got, want)
     with pytest.raises(AssertionError, match="steps"):
         walk(np.zeros((3, 4), dtype=np.int32), 4, 4, reenter_start=True)  # too few steps
+
+
+def test_a_process_first_small_mazes_take_the_python_steps_with_the_same_result(monkeypatch):
+    """First result fast (issue 11): a process's first few small calls of the maze kernels and
+    the BFS take their Python twins (``mazex.kernels.tiers``), later and larger calls the
+    kernels; the mazes, starts and distances are the same either way."""
+    from mazex.kernels import maze as kmaze, ops
+    from mazex.kernels.tiers import PythonFirst
+
+    seeds = range(12)
+    want = [make_run(s, 30, 0.85, 4) for s in seeds] + [make_run(5, 40, 0.5, 4)]
+    grid = want[0][0]
+    want_dist = ops.bfs(grid[None] == 0, want[0][1][:1])
+    monkeypatch.setenv("MAZEX_PYTHON_FIRST", "1")
+    for name in ("_walk_in_python", "_untrap_in_python"):
+        monkeypatch.setattr(kmaze, name, PythonFirst())
+    monkeypatch.setattr(ops, "_bfs_in_python", PythonFirst())
+    took = []
+    kernel_walk = kmaze._build()["walk"]
+    monkeypatch.setitem(kmaze._K, "walk", lambda *a: (took.append("kernel"), kernel_walk(*a)))
+    got = [make_run(s, 30, 0.85, 4) for s in seeds] + [make_run(5, 40, 0.5, 4)]
+    assert took == ["kernel"] * 9  # 4 small mazes in Python, then 8 small and 1 large by kernel
+    for (g1, s1), (g2, s2) in zip(want, got):
+        assert np.array_equal(g1, g2) and np.array_equal(s1, s2)
+    assert ops._bfs_in_python.calls_left == 4
+    assert np.array_equal(ops.bfs(grid[None] == 0, want[0][1][:1]), want_dist)
+    assert ops._bfs_in_python.calls_left == 3
+    big = np.zeros((1, 40, 40), dtype=bool)
+    assert ops._bfs_in_python(big.size) is False  # larger than 32 x 32 cells: the kernel

@@ -12,8 +12,11 @@ they take microseconds.
 import numpy as np
 
 from mazex.kernels.runtime import ensure_init
+from mazex.kernels.tiers import PythonFirst
 
 _K: dict = {}
+#: a process's first few small mazes take the Python steps (:mod:`mazex.kernels.tiers`)
+_walk_in_python, _untrap_in_python = PythonFirst(), PythonFirst()
 
 FREE, WALL = 0, 1
 
@@ -118,6 +121,10 @@ def walk(perms: np.ndarray, h: int, w: int, *, reenter_start: bool) -> np.ndarra
         back); the walk must take exactly ``steps`` steps.
     :param reenter_start: the first lattice cell starts walled (the walk enters it again later).
     """
+    if _walk_in_python((2 * h + 1) * (2 * w + 1)):
+        from mazex.kernels.reference import walk_ref
+
+        return walk_ref(perms, h, w, reenter_start)
     k = _build()
     g = np.empty((2 * h + 1) * (2 * w + 1), dtype=np.int8)
     out = np.zeros(2, dtype=np.int32)
@@ -132,6 +139,11 @@ def untrap(g: np.ndarray, *, enabled: bool = True) -> None:
     """In place on the C-contiguous int8 grid ``g``: rewall the border, then (if ``enabled``)
     the un-trapping pass, row-major, each cell seeing the earlier openings: where a cell's four
     neighbours are all walls, they open; then rewall the border again."""
+    if _untrap_in_python(g.size):
+        from mazex.kernels.reference import untrap_ref
+
+        g[...] = untrap_ref(g, enabled)
+        return
     k = _build()
     gh, gw = g.shape
     k["untrap"](g.reshape(-1), int(gh), int(gw), int(enabled))

@@ -10,8 +10,11 @@ import os
 import numpy as np
 
 from mazex.kernels.runtime import configured_threads, ensure_init
+from mazex.kernels.tiers import PythonFirst
 
 _K: dict = {}
+#: a process's first few small searches take the Python BFS (:mod:`mazex.kernels.tiers`)
+_bfs_in_python = PythonFirst()
 
 # Implementation notes (performance). Every kernel takes its grids as flat 1-D ndarrays (C-order
 # views of the caller's arrays) plus the grid sizes as scalars, and computes offsets itself: the
@@ -726,6 +729,10 @@ def bfs(passable: np.ndarray, sources: np.ndarray) -> np.ndarray:
     :returns: ``(N, H, W)`` int32 path lengths from the source, ``-1`` where unreachable. The source
         itself is at distance 0 even when it is not passable.
     """
+    if _bfs_in_python(np.size(passable)):
+        from mazex.kernels.reference import bfs_ref
+
+        return bfs_ref(passable, sources)
     k = _build()
     passable = _c(passable, np.int8)
     n, h, w = passable.shape
