@@ -4,10 +4,13 @@
 
 Runs ``explore run`` with the defaults (cu-lvp, 4 agents, 30x30) and with ``--selector hedac``,
 each ``--repeats`` times in a fresh process with a warm kernel cache, and prints the median wall
-time (target: at most 1.0 s each). Then it splits one fresh process's time into its parts:
-Python and the imports, Taichi's start, each kernel's tracing (Taichi's Python front end, which
-runs even when the compiled kernel comes from its cache) and first launch (loading and linking the
-cached code), the run itself, and the rest.
+time (target: at most 1.0 s each). A single run that small takes the step-by-step path by default
+(see ``single_run_path`` in ``mazex.core.experiment``); the same two commands with ``--fused``
+(the whole-run kernel) are timed beside them. Then it splits one fresh process's time into its
+parts: the interpreter's start and exit, the imports, the command line (typer, the plugins'
+entry points, the checks), Taichi's start, the kernels' tracing (Taichi's Python front end, which
+runs even when the compiled kernel comes from its cache) and first launches (Taichi optimises and
+compiles the cached LLVM IR again), the run itself, and the rest.
 """
 
 import argparse
@@ -22,37 +25,69 @@ from pathlib import Path
 EXPLORE = Path(sys.executable).with_name("explore")
 TARGET = 1.0
 
+# Runs `explore run ARGS` in this process as the console script would, and prints one JSON object
+# of seconds per part.
 _PROBE = r"""
-import time, json, sys
+import time, json, sys, io, contextlib
 t0 = time.perf_counter()
+import taichi
 from taichi.lang import kernel_impl
-marks = {"imports": 0.0}
-orig_mat, orig_launch = kernel_impl.Kernel.materialize, kernel_impl.Kernel.launch_kernel
-def mat(self, *a, **k):
-    t = time.perf_counter(); r = orig_mat(self, *a, **k)
-    key = "trace " + self.func.__name__
-    marks[key] = marks.get(key, 0.0) + time.perf_counter() - t
-    return r
-def launch(self, *a, **k):
-    t = time.perf_counter(); r = orig_launch(self, *a, **k)
-    key = "launch " + self.func.__name__
-    marks[key] = marks.get(key, 0.0) + time.perf_counter() - t
-    return r
-kernel_impl.Kernel.materialize, kernel_impl.Kernel.launch_kernel = mat, launch
-t_taichi_import = time.perf_counter()
-import mazex.cli.app
-from mazex.core import ExperimentConfig, run_batch
-from mazex.kernels import runtime
+kernels = {}
+def timed(kind, orig):
+    def wrapper(self, *a, **k):
+        t = time.perf_counter()
+        try:
+            return orig(self, *a, **k)
+        finally:
+            key = (kind, self.func.__name__)
+            kernels[key] = kernels.get(key, 0.0) + time.perf_counter() - t
+    return wrapper
+kernel_impl.Kernel.materialize = timed("trace", kernel_impl.Kernel.materialize)
+kernel_impl.Kernel.launch_kernel = timed("launch", kernel_impl.Kernel.launch_kernel)
+init = {"s": 0.0}
+orig_init = taichi.init
+def timed_init(*a, **k):
+    t = time.perf_counter()
+    try:
+        return orig_init(*a, **k)
+    finally:
+        init["s"] += time.perf_counter() - t
+taichi.init = timed_init
+import mazex.cli.app as app
 t1 = time.perf_counter()
-runtime.ensure_init()
+marks = {}
+rows = []
+orig_load, orig_batch = app.load_kernels, app.run_batch
+def load(*a, **k):
+    marks.setdefault("command line", time.perf_counter())
+    return orig_load(*a, **k)
+def batch(*a, **k):
+    out = orig_batch(*a, **k)
+    rows.extend(out)
+    return out
+app.load_kernels, app.run_batch = load, batch
+sys.argv = ["explore", "run"] + ARGS
+with contextlib.redirect_stdout(io.StringIO()):
+    try:
+        app.main()
+    except SystemExit:
+        pass
 t2 = time.perf_counter()
-row = run_batch(ExperimentConfig(selector=SELECTOR), [0])[0]
-t3 = time.perf_counter()
-parts = {"python, imports (taichi, numpy, mazex, typer)": t1 - t0, "taichi start (ti.init)": t2 - t1}
-kernels = {k: v for k, v in marks.items() if k != "imports"}
-parts.update(kernels)
-parts["run itself (compute_seconds)"] = row["compute_seconds"]
-parts["the rest (maze, set-up, metrics, python glue)"] = (t3 - t2) - sum(kernels.values()) - row["compute_seconds"]
+parts = {"imports (taichi, numpy, typer, mazex)": t1 - t0,
+         "command line (typer, plugin entry points, checks)": marks["command line"] - t1,
+         "taichi start (ti.init)": init["s"]}
+small = {"trace": [0, 0.0], "launch": [0, 0.0]}
+for (kind, name), sec in kernels.items():
+    if sec >= 0.05:
+        parts[f"{kind} {name}"] = sec
+    else:
+        small[kind][0] += 1
+        small[kind][1] += sec
+for kind, (n, sec) in small.items():
+    if n:
+        parts[f"{kind} {n} small kernels"] = sec
+parts["run itself (compute_seconds)"] = rows[0]["compute_seconds"]
+parts["the rest (maze, set-up, warm-up round, metrics)"] = (t2 - t0) - sum(parts.values())
 print(json.dumps(parts))
 """
 
@@ -64,10 +99,14 @@ def wall(args: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def breakdown(selector: str) -> dict:
-    out = subprocess.run([sys.executable, "-c", _PROBE.replace("SELECTOR", repr(selector))],
+def breakdown(extra: list[str]) -> tuple[dict, float]:
+    """One fresh process's parts, and its wall time from outside."""
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", _PROBE.replace("ARGS", repr(list(extra)))],
                          check=True, capture_output=True, text=True)
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    whole = time.perf_counter() - t0
+    parts = json.loads(out.stdout.strip().splitlines()[-1])
+    return {"python start and exit": whole - sum(parts.values()), **parts}, whole
 
 
 def main(argv=None) -> int:
@@ -76,19 +115,21 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ.pop("MAZEX_THREADS", None)
     cases = (("explore run", []), ("explore run --selector hedac", ["--selector", "hedac"]))
-    for _, extra in cases:
-        wall(["run", *extra])  # the kernel cache warm for both
-    for label, extra in cases:
+    fused = tuple((f"{label} --fused", [*extra, "--fused"]) for label, extra in cases)
+    for _, extra in cases + fused:
+        wall(["run", *extra])  # the kernel cache warm for each
+    for label, extra in cases + fused:
         times = [wall(["run", *extra]) for _ in range(args.repeats)]
         med = statistics.median(times)
-        print(f"{label:<30} median {med:.2f} s of {args.repeats} "
-              f"({', '.join(f'{t:.2f}' for t in times)}): "
-              f"{'met' if med <= TARGET else 'NOT met'} (target {TARGET} s)")
-    for selector in ("cu-lvp", "hedac"):
-        parts = breakdown(selector)
-        print(f"where a fresh process's time goes ({selector}, {sum(parts.values()):.2f} s in all):")
+        verdict = f"{'met' if med <= TARGET else 'NOT met'} (target {TARGET} s)" if "--fused" not in extra \
+            else "(the whole-run kernel)"
+        print(f"{label:<38} median {med:.2f} s of {args.repeats} "
+              f"({', '.join(f'{t:.2f}' for t in times)}): {verdict}")
+    for label, extra in cases + fused[:1]:
+        parts, whole = breakdown(extra)
+        print(f"where a fresh process's time goes ({label}, {whole:.2f} s):")
         for name, sec in parts.items():
-            print(f"  {name:<50} {sec:6.3f} s")
+            print(f"  {name:<52} {sec:6.3f} s")
     return 0
 
 
