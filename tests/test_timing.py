@@ -71,3 +71,23 @@ def test_the_kernel_cache_holds_every_builtin_combination():
 
     runtime.ensure_init()
     assert impl.current_cfg().offline_cache_max_size_of_files >= 1 << 30
+
+
+def test_a_quick_exit_keeps_what_taichi_compiled(tmp_path):
+    """``explore`` ends by stopping Taichi and freezing the garbage collector (a quicker exit,
+    ``mazex.kernels.runtime.quick_exit``); Taichi's cache must still hold what the process
+    compiled: a second process loads it and compiles nothing."""
+    import os
+    from pathlib import Path
+
+    env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path / "cache")}
+    exe = Path(sys.executable).with_name("explore")
+    cmd = [str(exe), "map", "export", "--size", "41", "--seed", "1", "--out", str(tmp_path / "m.map")]
+    first = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert first.returncode == 0, first.stderr
+    cache = tmp_path / "cache"
+    compiled = {p.name: p.stat().st_mtime_ns for p in cache.rglob("*.tic")}
+    assert compiled and (cache / "ticache.tcb").exists() or list(cache.rglob("*.tcb"))
+    again = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in cache.rglob("*.tic")} == compiled

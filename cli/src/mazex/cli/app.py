@@ -444,7 +444,12 @@ def bench(
 
 def main() -> None:
     """Console-script entry point."""
-    app()
+    from mazex.kernels.runtime import quick_exit
+
+    try:
+        app()
+    finally:
+        quick_exit()
 
 
 if __name__ == "__main__":

@@ -211,3 +211,20 @@ def sync() -> None:
     """Wait for every launched kernel (``ti.sync()``); a no-op before start-up."""
     if _state["ti"] is not None:
         _state["ti"].sync()
+
+
+def quick_exit() -> None:
+    """Make the coming interpreter exit quick; call it last, when the process is about to end.
+
+    Taichi is stopped first (``ti.reset()``: it writes what its offline cache learnt, as it would
+    while the interpreter tears down), then every remaining object is frozen out of the garbage
+    collector (``gc.freeze()``): the collector otherwise scans every object, Taichi's traced
+    kernels included, several times while the interpreter tears down, 0.05-0.1 s of a short
+    ``explore run``. The memory goes back to the system with the process.
+    """
+    import gc
+
+    if _state["ti"] is not None and _state["pid"] == os.getpid():
+        _state["ti"].reset()
+        _state["ti"] = None
+    gc.freeze()
