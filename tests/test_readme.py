@@ -101,6 +101,11 @@ def test_the_parser_on_a_hand_made_page():
 @pytest.fixture(scope="module")
 def scratch(tmp_path_factory):
     """A folder whose entries link to the repository's (``.venv`` included)."""
+    stale = subprocess.run(["make", "-q", "install"], cwd=ROOT, capture_output=True).returncode
+    if stale:  # the README's `make run` would reinstall through the links, writing their paths
+        pytest.fail(".venv is older than requirements.lock or a pyproject.toml: run `make install` "
+                    "first (else the README's `make run` reinstalls into .venv from this test's "
+                    "scratch folder, and .venv's scripts point at a folder that is then deleted)")
     where = tmp_path_factory.mktemp("readme")
     for entry in ROOT.iterdir():
         if entry.name in (".git",) or entry.name.startswith(".pytest"):
