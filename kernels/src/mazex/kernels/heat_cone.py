@@ -164,29 +164,62 @@ def heat_funcs(cap_g: int, cap_s: int):
         # value changed (hi if none) and, with track, the largest change (else 0). Four values
         # are formed before any is stored: one reload of the root pointer per four, and the
         # backend packs their sums and divisions into 4-wide operations (each lane in the same
-        # order, so the same bits).
+        # order, so the same bits). With track, the changes are taken from the values while
+        # they are formed (one pass, four independent maxima: a maximum is exact, so any order
+        # gives the same dmax; every value is finite, so no NaN to care for).
         n4 = (hi - lo) // 4
-        for q in range(n4):
-            j = lo + 4 * q
-            a = _value(u_in, j)
-            b = _value(u_in, j + 1)
-            c = _value(u_in, j + 2)
-            d = _value(u_in, j + 3)
-            u_out[j] = a
-            u_out[j + 1] = b
-            u_out[j + 2] = c
-            u_out[j + 3] = d
-        for j in range(lo + 4 * n4, hi):
-            u_out[j] = _value(u_in, j)
         first = hi
         dmax = 0.0
         if ti.static(track):
-            for j in range(lo, hi):
-                d = ti.abs(u_out[j] - u_in[j])
-                if d > 0.0 and first == hi:
+            m0 = 0.0
+            m1 = 0.0
+            m2 = 0.0
+            m3 = 0.0
+            for q in range(n4):
+                j = lo + 4 * q
+                a = _value(u_in, j)
+                b = _value(u_in, j + 1)
+                c = _value(u_in, j + 2)
+                d = _value(u_in, j + 3)
+                da = ti.abs(a - u_in[j])
+                db = ti.abs(b - u_in[j + 1])
+                dc = ti.abs(c - u_in[j + 2])
+                dd = ti.abs(d - u_in[j + 3])
+                u_out[j] = a
+                u_out[j + 1] = b
+                u_out[j + 2] = c
+                u_out[j + 3] = d
+                m0 = ti.select(da > m0, da, m0)
+                m1 = ti.select(db > m1, db, m1)
+                m2 = ti.select(dc > m2, dc, m2)
+                m3 = ti.select(dd > m3, dd, m3)
+                if first == hi:
+                    if da > 0.0 or db > 0.0 or dc > 0.0 or dd > 0.0:
+                        first = ti.select(da > 0.0, j, ti.select(db > 0.0, j + 1,
+                                                                 ti.select(dc > 0.0, j + 2, j + 3)))
+            for j in range(lo + 4 * n4, hi):
+                a = _value(u_in, j)
+                da = ti.abs(a - u_in[j])
+                u_out[j] = a
+                m0 = ti.select(da > m0, da, m0)
+                if da > 0.0 and first == hi:
                     first = j
-                dmax = ti.max(dmax, d)
+            m0 = ti.select(m1 > m0, m1, m0)
+            m2 = ti.select(m3 > m2, m3, m2)
+            dmax = ti.select(m2 > m0, m2, m0)
         else:
+            for q in range(n4):
+                j = lo + 4 * q
+                a = _value(u_in, j)
+                b = _value(u_in, j + 1)
+                c = _value(u_in, j + 2)
+                d = _value(u_in, j + 3)
+                u_out[j] = a
+                u_out[j + 1] = b
+                u_out[j + 2] = c
+                u_out[j + 3] = d
+            for j in range(lo + 4 * n4, hi):
+                u_out[j] = _value(u_in, j)
             for j in range(lo, hi):
                 if u_out[j] != u_in[j]:
                     first = j
