@@ -39,10 +39,16 @@ masked map's known cells), whether an unknown cell is reachable from the agent's
 decides the selector's fallback), the cone, the list, the sweeps and the targets' values.
 
 The selector's whole-run kernel form (in its plugin package) asks the same function only which
-neighbour holds the largest value (``decide``, see :func:`heat_funcs`): it stops as soon as a
-bound on the remaining change of the values settles that, after about 20 sweeps instead of about
-57, and falls back on the exact values where it cannot. ``tests/test_fused.py`` checks that whole
-runs come out identical to the exact path's.
+neighbour holds the largest value (``decide``, see :func:`heat_funcs`). It first tries a ball of
+radius ``LOCAL_RADIUS`` around the targets, with lower and upper bounds of the field (the update
+is monotone) and no S: on 30x30 mazes that settles about 75-90% of the calls, most after two or
+three sweeps, without the whole grid's masked map, cone and list. Otherwise it stops as soon as a
+bound on the remaining change of the values settles the answer: the sup-norm contraction bound,
+or, once the leader is ahead at all, one that weighs every change and value by its distance from
+the targets (targets far from every unknown cell hold tiny values that the first bound cannot
+separate; they used to run to the fixed point, some 75 sweeps). It falls back on the exact values
+where neither can. ``tests/test_fused.py`` checks that whole runs come out identical to the exact
+path's.
 """
 
 import os
@@ -69,6 +75,11 @@ _MIN_ENTRIES = 1 << 16
 # slot (m1 - 1). Slot fields: its cell, the first slot of each dsrc level, its four neighbours'
 # slots (one field each, as absolute indices), the source term, the divisor and the two ping-pong
 # buffers (u_t in ``ua`` for even t, in ``ub`` for odd t).
+
+
+#: the local decision's ball radius (path length from the targets) and its most sweeps
+LOCAL_RADIUS = 10
+LOCAL_SWEEPS = 12
 
 
 def heat_funcs(cap_g: int, cap_s: int):
@@ -111,6 +122,14 @@ def heat_funcs(cap_g: int, cap_s: int):
     dist, slot, queue = (field(ti.i32, cap_g) for _ in range(3))
     cell, lvl, nb0, nb1, nb2, nb3 = (field(ti.i32, cap_s) for _ in range(6))
     sv, dv, ua, ub = (field(ti.f64, cap_s) for _ in range(4))
+    # the local decision's own: visit stamps per grid entry (the part's last grid entry holds
+    # its counter) and the upper bound's values per slot
+    seen = field(ti.i32, cap_g)
+    uw = field(ti.f64, cap_s)
+    # the refined decision's: each slot's distance from the targets, and per distance the
+    # largest change and the largest value
+    sd = field(ti.i32, cap_s)
+    le, lv = (field(ti.f64, cap_s) for _ in range(2))
     tree = fb.finalize()
 
     @ti.func
@@ -227,9 +246,344 @@ def heat_funcs(cap_g: int, cap_s: int):
         return first, dmax
 
     @ti.func
-    def heat_one(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
-                 region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
-                 vals: ti.template(), vb, alpha, big_t, h, w, decide: ti.template()):
+    def _mval(known: ti.template(), kb, blocked: ti.template(), bb, thr, region: ti.template(),
+              rb, r, c, h, w):
+        # the masked map's value at (r, c) of the unpadded grid: 1 off the grid, outside the
+        # region or blocked, else the known value
+        v = 1
+        if r >= 0 and r < h and c >= 0 and c < w:
+            i = r * w + c
+            if region[rb + i] != 0 and blocked[bb + i] <= thr:
+                v = ti.cast(known[kb + i], ti.i32)
+        return v
+
+    @ti.func
+    def _dir(k):
+        # neighbour k's offset (down, up, right, left), for runtime loops (one copy of their
+        # body in the kernel: the local decision's loops are many, its compile time grows
+        # with each unrolled copy)
+        return ti.select(k == 0, 1, ti.select(k == 1, -1, 0)), ti.select(k == 2, 1, ti.select(k == 3, -1, 0))
+
+    @ti.func
+    def _local_f(u: ti.template(), j):
+        # F at local slot row j (targets' rows too): its neighbours' values down, up, right,
+        # left plus the source term, over the divisor
+        return (u[nb0[j]] + u[nb1[j]] + u[nb2[j]] + u[nb3[j]] + sv[j]) / dv[j]
+
+    @ti.func
+    def _local_row(mb, sb, st, j, r, c, zero, bnd, known: ti.template(), kb,
+                   blocked: ti.template(), bb, thr, region: ti.template(), rb, s_val, alpha,
+                   h, w):
+        # slot row j for cell (r, c): a neighbour in the ball is its slot, an open one outside
+        # it the boundary slot, a closed one the zero slot; the source term and divisor as the
+        # reference counts them (open neighbours only)
+        cnt = 0
+        for k in range(4):
+            dr, dc = _dir(k)
+            rr = r + dr
+            cc = c + dc
+            v = zero
+            if _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w) <= 0:
+                cnt += 1
+                x = rr * w + cc
+                v = bnd
+                if seen[mb + x] == st:
+                    v = sb + slot[mb + x]
+            if k == 0:
+                nb0[j] = v
+            elif k == 1:
+                nb1[j] = v
+            elif k == 2:
+                nb2[j] = v
+            else:
+                nb3[j] = v
+        sv[j] = 0.0
+        if r >= 0 and r < h and c >= 0 and c < w:
+            if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) == -1:
+                sv[j] = s_val
+        dv[j] = ti.cast(cnt, ti.f64) + alpha
+
+    @ti.func
+    def _local(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
+               region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
+               vals: ti.template(), vb, alpha, big_t, h, w):
+        # The decision on a ball around the targets, without the whole grid's masked map,
+        # cone and list: 1 when it settled the answer (vals written as heat_one's decide
+        # writes them, or all 0 when no unknown cell is reachable), 0 when the full
+        # computation must run. Bounds, in exact arithmetic: F (the Jacobi update) is
+        # monotone, u_t rises from 0 to the fixed point u* <= U = S / alpha. On a ball B of
+        # open cells, l_t (from 0, cells outside B held at 0, Jacobi) stays <= u_t, and w_t
+        # (from U, cells outside B held at U, in place) stays >= u* >= u_T; so at a target,
+        # F(l_t) <= u_T <= F(w_t) for t <= T - 1. Each computed value is within 6 units of
+        # 2**-53 of U of its exact update and errors contract by rho, so every float value
+        # involved (the reference's u_T included) is within E = 6 2**-53 U / (1 - rho) of its
+        # exact value; a target whose lower bound exceeds every other's upper bound by more
+        # than 4 E (64 units here) holds the strictly largest value of the reference.
+        hw = h * w
+        g = (h + 2) * (w + 2)
+        done = 0
+        # visit stamps: this call's two (the reach search's, the ball's), no resets
+        st = seen[mb + g] + 2
+        if st >= 1 << 30:
+            for x in range(hw):
+                seen[mb + x] = 0
+            st = 2
+        seen[mb + g] = st
+        st_r = st - 1
+        # reach: an unknown cell connected to the agent's cell through open cells (the
+        # agent's cell is the start whatever it holds)
+        h0 = hr * w + hc
+        found = ti.cast(_mval(known, kb, blocked, bb, thr, region, rb, hr, hc, h, w) == -1, ti.i32)
+        seen[mb + h0] = st_r
+        lvl[sb] = hc
+        cell[sb] = hr
+        head = 0
+        tail = 1
+        while head < tail and found == 0:
+            c0 = lvl[sb + head]
+            r0 = cell[sb + head]
+            head += 1
+            for k in range(4):
+                dr, dc = _dir(k)
+                rr = r0 + dr
+                cc = c0 + dc
+                v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
+                if v <= 0:
+                    j = rr * w + cc
+                    if seen[mb + j] != st_r:
+                        seen[mb + j] = st_r
+                        lvl[sb + tail] = cc
+                        cell[sb + tail] = rr
+                        tail += 1
+                        if v == -1:
+                            found = 1
+        n_valid = 0
+        best = -1
+        for k in range(n_targets):
+            r = targets[tb + 2 * k]
+            c = targets[tb + 2 * k + 1]
+            if r >= 0 and r < h and c >= 0 and c < w:
+                n_valid += 1
+                best = k
+        if found == 0:
+            done = 1  # no reachable unknown cell: every value 0 (heat_one's answer)
+        elif n_valid <= 1:
+            done = 1  # a single target (or none) is the answer without any sweep
+            for k in range(n_targets):
+                vals[vb + k] = ti.select(k == best, 1.0, 0.0)
+        elif big_t >= 3:
+            # the field is S times the field with a source term of 1 (the update is linear
+            # in the sources, S the same for all), and so are its exact bounds: the decision
+            # needs no S, and the margin scales with it
+            s_val = 1.0
+            u_top = 1.0 / alpha * (1.0 + 1e-6)
+            rho = 4.0 / (4.0 + alpha) * (1.0 + 1e-12)
+            margin = 64.0 * 1.1102230246251565e-16 * u_top / (1.0 - rho)
+            # the ball: open cells within LOCAL_RADIUS of the targets (open targets at 0, the
+            # open neighbours of closed ones at 1), at most hw - 2 of them; slot = queue
+            # position. The boundary slot (0 below, U above) is the last of the grid's
+            # (hw - 1), the targets' rows at hw + k and the zero slot at hw + n_targets (as
+            # heat_one's). A slot's row is written when it leaves the queue: every neighbour
+            # of a cell inside the radius is found then, and every cell of the ball once the
+            # shell (at the radius) is reached. Until then nb0 holds the cell's row.
+            bnd = sb + hw - 1
+            zero = sb + hw + n_targets
+            n_b = 0
+            for k in range(n_targets):
+                r = targets[tb + 2 * k]
+                c = targets[tb + 2 * k + 1]
+                if r >= 0 and r < h and c >= 0 and c < w:
+                    x = r * w + c
+                    v = _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w)
+                    if v <= 0 and seen[mb + x] != st:
+                        seen[mb + x] = st
+                        slot[mb + x] = n_b
+                        dist[mb + x] = 0
+                        cell[sb + n_b] = x
+                        lvl[sb + n_b] = c
+                        nb0[sb + n_b] = r
+                        sv[sb + n_b] = ti.select(v == -1, s_val, 0.0)
+                        n_b += 1
+            for k in range(n_targets):
+                r = targets[tb + 2 * k]
+                c = targets[tb + 2 * k + 1]
+                if r >= 0 and r < h and c >= 0 and c < w:
+                    if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) > 0:
+                        for kk in range(4):
+                            dr, dc = _dir(kk)
+                            rr = r + dr
+                            cc = c + dc
+                            v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
+                            if v <= 0:
+                                x = rr * w + cc
+                                if seen[mb + x] != st and n_b < hw - 2:
+                                    seen[mb + x] = st
+                                    slot[mb + x] = n_b
+                                    dist[mb + x] = 1
+                                    cell[sb + n_b] = x
+                                    lvl[sb + n_b] = cc
+                                    nb0[sb + n_b] = rr
+                                    sv[sb + n_b] = ti.select(v == -1, s_val, 0.0)
+                                    n_b += 1
+            head = 0
+            while head < n_b:
+                q = sb + head
+                x = cell[q]
+                c0 = lvl[q]
+                r0 = nb0[q]
+                d1 = dist[mb + x] + 1
+                head += 1
+                if d1 <= ti.static(LOCAL_RADIUS):
+                    cnt = 0
+                    n0 = zero
+                    n1 = zero
+                    n2 = zero
+                    n3 = zero
+                    for k in range(4):
+                        dr, dc = _dir(k)
+                        rr = r0 + dr
+                        cc = c0 + dc
+                        v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
+                        nv = zero
+                        if v <= 0:
+                            cnt += 1
+                            j = rr * w + cc
+                            nv = bnd
+                            if seen[mb + j] == st:
+                                nv = sb + slot[mb + j]
+                            elif n_b < hw - 2:
+                                seen[mb + j] = st
+                                slot[mb + j] = n_b
+                                dist[mb + j] = d1
+                                cell[sb + n_b] = j
+                                lvl[sb + n_b] = cc
+                                nb0[sb + n_b] = rr
+                                sv[sb + n_b] = ti.select(v == -1, s_val, 0.0)
+                                nv = sb + n_b
+                                n_b += 1
+                        if k == 0:
+                            n0 = nv
+                        elif k == 1:
+                            n1 = nv
+                        elif k == 2:
+                            n2 = nv
+                        else:
+                            n3 = nv
+                    nb0[q] = n0
+                    nb1[q] = n1
+                    nb2[q] = n2
+                    nb3[q] = n3
+                    dv[q] = ti.cast(cnt, ti.f64) + alpha
+                else:
+                    _local_row(mb, sb, st, q, r0, c0, zero, bnd, known, kb, blocked, bb, thr,
+                               region, rb, s_val, alpha, h, w)
+                ua[q] = 0.0
+                ub[q] = 0.0
+                uw[q] = u_top
+            for k in range(n_targets):
+                r = targets[tb + 2 * k]
+                c = targets[tb + 2 * k + 1]
+                if r >= 0 and r < h and c >= 0 and c < w:
+                    _local_row(mb, sb, st, sb + hw + k, r, c, zero, bnd, known, kb, blocked, bb,
+                               thr, region, rb, s_val, alpha, h, w)
+            ua[bnd] = 0.0
+            ub[bnd] = 0.0
+            uw[bnd] = u_top
+            ua[zero] = 0.0
+            ub[zero] = 0.0
+            uw[zero] = 0.0
+            for t in range(1, ti.min(big_t, ti.static(LOCAL_SWEEPS + 1))):
+                if done != 0:
+                    break
+                # l_t (Jacobi, ping-pong) and w_t (in place)
+                if t % 2 == 1:
+                    for q in range(n_b):
+                        ub[sb + q] = _local_f(ua, sb + q)
+                else:
+                    for q in range(n_b):
+                        ua[sb + q] = _local_f(ub, sb + q)
+                for q in range(n_b):
+                    uw[sb + q] = _local_f(uw, sb + q)
+                # the targets' bounds: the largest lower bound (the first of equal ones), and
+                # whether it beats every other upper bound by the margin
+                lo_best = -1.0
+                b = -1
+                for k in range(n_targets):
+                    r = targets[tb + 2 * k]
+                    c = targets[tb + 2 * k + 1]
+                    if r >= 0 and r < h and c >= 0 and c < w:
+                        lo = 0.0
+                        if t % 2 == 1:
+                            lo = _local_f(ub, sb + hw + k)
+                        else:
+                            lo = _local_f(ua, sb + hw + k)
+                        if lo > lo_best:
+                            lo_best = lo
+                            b = k
+                apart = 1
+                for k in range(n_targets):
+                    r = targets[tb + 2 * k]
+                    c = targets[tb + 2 * k + 1]
+                    if k != b and r >= 0 and r < h and c >= 0 and c < w:
+                        if not (lo_best - _local_f(uw, sb + hw + k) > margin):
+                            apart = 0
+                if apart != 0:
+                    done = 1
+                    for k in range(n_targets):
+                        vals[vb + k] = ti.select(k == b, 1.0, 0.0)
+        return done, found
+
+    @ti.func
+    def _refined(sb, m, max_d, rho, dmax, u_max, t, big_t):
+        # How far a target's value can still move after sweep t, weighing by distance. With
+        # e_s = u_{s+1} - u_s (floats) and d(y) the distance of y from the targets (the cone's),
+        # |e_{s+1}(x)| <= rho max |e_s| over x's open neighbours + 3 g V(x), g = 6 units of
+        # 2**-53 (each value is its exact update of the previous floats within a relative g:
+        # four additions of non-negative terms and a division), V(x) a bound of x's values
+        # from sweep t on. Unrolled from the changes of sweep t, E(y) = |u_t(y) - u_{t-1}(y)|:
+        # |u_T(g) - u_{t+1}(g)| <= sum_{j>=1} rho^j max_{d <= j} E + 3 g (T - t) sum_{i>=0}
+        # rho^i max_{d <= i} V. V(y) <= (u_t(y) + C) (1 + 1e-4) with C = rho (dmax + 2 (t + 1) g
+        # u_max) / (1 - rho) the growth the contraction allows (floats within (t + 1) g of the
+        # exact iterates, relatively; T g < 1e-4). Every listed slot holds u_t and u_{t-1} in
+        # the two buffers (the window's just computed, the others equal or +0.0), a cell not
+        # listed is +0.0 while it is needed. The rounding term is doubled (a closed target's
+        # own update). Changes and values near the targets are small where the targets are
+        # far from every source, which the sup-norm bound cannot see.
+        for l in range(max_d + 1):
+            le[sb + l] = 0.0
+            lv[sb + l] = 0.0
+        for q in range(m):
+            a = ua[sb + q]
+            b = ub[sb + q]
+            l = sb + sd[sb + q]
+            e = ti.abs(a - b)
+            v = ti.max(a, b)
+            le[l] = ti.max(le[l], e)
+            lv[l] = ti.max(lv[l], v)
+        g6 = 6.0 * 1.1102230246251565e-16
+        c_grow = rho * (dmax * (1.0 + 1e-9) + 2.0 * ti.cast(t + 1, ti.f64) * g6 * u_max) / (1.0 - rho)
+        pe = 0.0
+        pv = 0.0
+        se = 0.0
+        sv_ = 0.0
+        r = 1.0
+        for l in range(max_d + 1):
+            pe = ti.max(pe, le[sb + l])
+            pv = ti.max(pv, lv[sb + l])
+            if l >= 1:
+                se += r * pe
+            sv_ += r * (pv + c_grow)
+            r *= rho
+        # beyond the largest distance the maxima stay: the rest of the series
+        se += pe * r / (1.0 - rho)
+        sv_ += (pv + c_grow) * r / (1.0 - rho)
+        return (se * (1.0 + 1e-9) + 6.0 * g6 * ti.cast(big_t - t + 2, ti.f64) * sv_ * 1.001) * (1.0 + 1e-9)
+
+    @ti.func
+    def _full(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
+              region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
+              vals: ti.template(), vb, alpha, big_t, h, w, decide: ti.template()):
+        # heat_one's whole computation (see heat_funcs)
         hw = h * w
         wp = w + 2
         m1 = hw + n_targets + 1
@@ -312,6 +666,7 @@ def heat_funcs(cap_g: int, cap_s: int):
                     cell[sb + m] = x
                     m += 1
             n_lvl = 0
+            max_d = 0  # the largest distance from the targets of a listed cell
             end = 0  # the end of level n_lvl - 1
             s = 0
             while s < m:
@@ -321,6 +676,9 @@ def heat_funcs(cap_g: int, cap_s: int):
                     end = m
                 x = cell[sb + s]
                 ds = n_lvl - 1
+                if ti.static(decide):
+                    sd[sb + s] = dist[mb + x]
+                    max_d = ti.max(max_d, dist[mb + x])
                 cnt = 0
                 nbs = ti.Vector([zero, zero, zero, zero])
                 for k in ti.static(range(4)):
@@ -382,6 +740,7 @@ def heat_funcs(cap_g: int, cap_s: int):
             # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc)
             last = 0
             k_chg = 0
+            next_check = 4  # the first sweep the refined bound may be tried
             for t in range(1, big_t):
                 if decided != 0:
                     break
@@ -414,10 +773,23 @@ def heat_funcs(cap_g: int, cap_s: int):
                                 vb_best = v
                                 b = k
                     apart = 1
+                    gap = 1e300
                     for k in range(n_targets):
                         if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                            gap = ti.min(gap, vb_best - vals[vb + k])
                             if not (vb_best - vals[vb + k] > 2.0 * bound):
                                 apart = 0
+                    if apart == 0 and gap > 0.0 and t >= next_check:
+                        # the refined bound (_refined): the same test with a bound that
+                        # weighs each change and value by its distance from the targets;
+                        # tried once the leader is ahead at all, then every third sweep
+                        next_check = t + 3
+                        bound2 = _refined(sb, m, max_d, rho, dmax, u_max, t, big_t)
+                        apart = 1
+                        for k in range(n_targets):
+                            if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                                if not (vb_best - vals[vb + k] > 2.0 * bound2):
+                                    apart = 0
                     if apart != 0:
                         decided = 1
                         best = b
@@ -441,6 +813,25 @@ def heat_funcs(cap_g: int, cap_s: int):
                         else:
                             v = _value(ub, t_s)
                         vals[vb + k] = v
+        return found
+
+    @ti.func
+    def heat_one(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
+                 region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
+                 vals: ti.template(), vb, alpha, big_t, h, w, decide: ti.template()):
+        for k in range(n_targets):
+            vals[vb + k] = 0.0
+        found = 0
+        full = 1
+        if ti.static(decide):
+            # first the decision on a ball around the targets (_local); the whole
+            # computation only where that leaves it open
+            done, found = _local(mb, sb, known, kb, blocked, bb, thr, region, rb, hr, hc,
+                                 targets, tb, n_targets, vals, vb, alpha, big_t, h, w)
+            full = 1 - done
+        if full != 0:
+            found = _full(mb, sb, known, kb, blocked, bb, thr, region, rb, hr, hc, targets, tb,
+                          n_targets, vals, vb, alpha, big_t, h, w, decide)
         return found
 
     return heat_one, tree
