@@ -91,3 +91,11 @@ def test_a_quick_exit_keeps_what_taichi_compiled(tmp_path):
     again = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     assert again.returncode == 0, again.stderr
     assert {p.name: p.stat().st_mtime_ns for p in cache.rglob("*.tic")} == compiled
+
+
+def test_make_compiles_each_of_the_paper_selectors_once():
+    """``python -m mazex.core.warm`` (run by make) splits the paper's six selectors over its two
+    processes: each exactly once."""
+    from mazex.core.warm import GROUPS, SELECTORS
+
+    assert len(GROUPS) == 2 and sorted(s for g in GROUPS for s in g) == sorted(SELECTORS)

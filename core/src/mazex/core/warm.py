@@ -2,14 +2,16 @@
 
     python -m mazex.core.warm
 
-``make`` runs it after installing. Each of the paper's six selectors' whole-run kernels (composed
-with ``broadcast`` and ``voronoi``, and with ``none`` for ``nf`` and ``hedac``) takes a few tens
-of seconds to compile on a small machine; two processes share the work. They compile the
-one-thread variant, which single runs (``explore run``), the study's workers and the test suite
-use. The other built-ins' combinations (minpos, hungarian, geodesic-voronoi, dropout, ...) compile
-on first use, which keeps a cold ``make run`` under three minutes; so does a batch of several runs
-in a process with several Taichi threads, for its own variant (a note on stderr says so).
-``MAZEX_ADVANCED_OPT=0`` compiles several times faster, for runs about 20% slower.
+``make`` runs it after installing. It compiles what the paper's study and a first ``explore run``
+use: each of the paper's six selectors' whole-run kernel (composed with ``broadcast`` and
+``voronoi``) and the step-by-step path's small kernels, each a few tens of seconds on a small
+machine (hedac's about 75 s), in two processes that take about the same time (:data:`GROUPS`).
+They compile the one-thread variant, which single runs (``explore run``), the study's workers and
+the test suite use. The other combinations (``--partitioner none``, minpos, hungarian,
+geodesic-voronoi, dropout, ...) compile on first use (a note on stderr says so), which keeps a
+cold ``make run`` under three minutes; so does a batch of several runs in a process with several
+Taichi threads, for its own variant. ``MAZEX_ADVANCED_OPT=0`` compiles several times faster, for
+runs about 20% slower.
 """
 
 import os
@@ -18,8 +20,9 @@ import sys
 import time
 
 SELECTORS = ("nf", "cu-mnm", "cu-jgr", "cu-bso", "cu-lvp", "hedac")
-#: (selector, partitioner) pairs beyond every selector with voronoi
-EXTRA = (("nf", "none"), ("hedac", "none"))
+#: the two processes' shares, about equal in compile time (hedac's kernel alone about 75 s, the
+#: others 15-30 s each); this process takes the first and the kernel benchmark's kernels
+GROUPS = (("hedac", "nf"), ("cu-bso", "cu-lvp", "cu-mnm", "cu-jgr"))
 
 
 def warm(selectors=SELECTORS, bench: bool = True) -> float:
@@ -28,13 +31,10 @@ def warm(selectors=SELECTORS, bench: bool = True) -> float:
     from mazex.core import ExperimentConfig, ModelOptions, run_batch
 
     t0 = time.perf_counter()
-    pairs = [(s, "voronoi") for s in selectors] + [p for p in EXTRA if p[0] in selectors]
-    for selector, partitioner in pairs:
+    for selector in selectors:
         for fused in (True, False):
-            if partitioner != "voronoi" and not fused:
-                continue  # the step-by-step path's kernels are the same
-            run_batch(ExperimentConfig(selector=selector, partitioner=partitioner, agents=2, size=7,
-                                       obstacle_prob=0.5, options=ModelOptions(fused=fused)), [0])
+            run_batch(ExperimentConfig(selector=selector, agents=2, size=7, obstacle_prob=0.5,
+                                       options=ModelOptions(fused=fused)), [0])
     if bench:
         from mazex.kernels import bench as kernel_bench
 
@@ -43,12 +43,11 @@ def warm(selectors=SELECTORS, bench: bool = True) -> float:
 
 
 def main() -> int:
-    """Compile half of the selectors here and half in a child process, at the same time (each
-    compile uses one core)."""
+    """Compile one group of selectors here and the other in a child process, at the same time
+    (each compile uses one core)."""
     print("compiling the kernels once (cached by Taichi for later processes) ...", file=sys.stderr)
     t0 = time.perf_counter()
-    half = len(SELECTORS) // 2
-    mine, theirs = SELECTORS[:half], SELECTORS[half:]
+    mine, theirs = GROUPS
     child = subprocess.Popen([sys.executable, "-c",
                               f"from mazex.core.warm import warm; warm({theirs!r}, bench=False)"],
                              env={**os.environ, "MAZEX_THREADS": "1"})
