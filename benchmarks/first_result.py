@@ -3,9 +3,10 @@
     python benchmarks/first_result.py [--repeats 5]
 
 Runs ``explore run`` with the defaults (cu-lvp, 4 agents, 30x30) and with ``--selector hedac``,
-each ``--repeats`` times in a fresh process with a warm kernel cache, and prints the median wall
-time (target: at most 1.0 s each). A single run that small takes the step-by-step path by default
-(see ``single_run_path`` in ``mazex.core.experiment``); the same two commands with ``--fused``
+each ``--repeats`` times in a fresh process with a warm kernel cache (the cases taking turns), and
+prints the median wall time (target: at most 1.0 s each). A single run that small takes the
+step-by-step path by default (``single_run_path`` in ``mazex.core.experiment``); the same two
+commands with ``--fused``
 (the whole-run kernel) are timed beside them. Then it splits one fresh process's time into its
 parts: the interpreter's start and exit, the imports, the command line (typer, the plugins'
 entry points, the checks), Taichi's start, the kernels' tracing (Taichi's Python front end, which
@@ -118,13 +119,16 @@ def main(argv=None) -> int:
     fused = tuple((f"{label} --fused", [*extra, "--fused"]) for label, extra in cases)
     for _, extra in cases + fused:
         wall(["run", *extra])  # the kernel cache warm for each
+    times = {label: [] for label, _ in cases + fused}
+    for _ in range(args.repeats):  # the cases take turns, so that a slow spell of a shared machine
+        for label, extra in cases + fused:  # falls on all of them alike
+            times[label].append(wall(["run", *extra]))
     for label, extra in cases + fused:
-        times = [wall(["run", *extra]) for _ in range(args.repeats)]
-        med = statistics.median(times)
+        med = statistics.median(times[label])
         verdict = f"{'met' if med <= TARGET else 'NOT met'} (target {TARGET} s)" if "--fused" not in extra \
             else "(the whole-run kernel)"
         print(f"{label:<38} median {med:.2f} s of {args.repeats} "
-              f"({', '.join(f'{t:.2f}' for t in times)}): {verdict}")
+              f"({', '.join(f'{t:.2f}' for t in times[label])}): {verdict}")
     for label, extra in cases + fused[:1]:
         parts, whole = breakdown(extra)
         print(f"where a fresh process's time goes ({label}, {whole:.2f} s):")
