@@ -26,7 +26,6 @@ class CuBsoKernel(SelectorKernel):
             "need": (np.uint64, nw, None),
             "need_then": (np.uint64, nw, 0),
             "members": (np.int32, agents, None),          # the pass's members, in index order
-            "qcol": (np.int32, h * w + 1, None),          # the BFS queue's columns
             "p_members": (np.int32, agents, 0),           # the member set of P
             "sort": (np.int32, agents, None),
         }
@@ -127,46 +126,35 @@ class CuBsoKernel(SelectorKernel):
                     c.p32[vb + a] = 0
                 if c.p32[vb + a] == 0:
                     # walls-only BFS of the member (agents do not block), stopped once every
-                    # needed cell is found (BFS distances are final when found). A neighbour
-                    # off the grid is the cell itself (found already); the queue's column
-                    # beside it spares a division per cell
+                    # needed cell is found (BFS distances are final when found)
                     ob = costb + a * hw
                     qb = n * (hw + 1)
-                    colb = k.seg(c, "selector.qcol", n)
                     w = c.w
+                    h = c.h
                     for x in range(hw):
                         c.p32[ob + x] = -1
                     s0 = c.pos[(mb + a) * 2] * w + c.pos[(mb + a) * 2 + 1]
                     c.p32[ob + s0] = 0
                     c.queue[qb] = s0
-                    c.p32[colb] = c.pos[(mb + a) * 2 + 1]
                     left = n_need - ti.cast((c.pu64[nb_need + (s0 >> 6)] >> ti.cast(s0 & 63, ti.u64)) & ti.u64(1), ti.i32)
                     head = 0
                     tail = 1
                     while head < tail and left > 0:
                         cell = c.queue[qb + head]
-                        cc = c.p32[colb + head]
                         head += 1
+                        r = ti.raw_div(cell, w)
+                        cc = cell - r * w
                         d1 = c.p32[ob + cell] + 1
                         for sd in ti.static(range(4)):
-                            jc = cell
-                            c2 = cc
-                            if ti.static(sd == 0):
-                                jc = ti.select(cell + w < hw, cell + w, cell)
-                            elif ti.static(sd == 1):
-                                jc = ti.select(cell >= w, cell - w, cell)
-                            elif ti.static(sd == 2):
-                                jc = ti.select(cc + 1 < w, cell + 1, cell)
-                                c2 = ti.select(cc + 1 < w, cc + 1, cc)
-                            else:
-                                jc = ti.select(cc > 0, cell - 1, cell)
-                                c2 = ti.select(cc > 0, cc - 1, cc)
-                            if c.p32[ob + jc] < 0 and c.known[ks + jc] != 1:
-                                c.p32[ob + jc] = d1
-                                c.queue[qb + tail] = jc
-                                c.p32[colb + tail] = c2
-                                tail += 1
-                                left -= ti.cast((c.pu64[nb_need + (jc >> 6)] >> ti.cast(jc & 63, ti.u64)) & ti.u64(1), ti.i32)
+                            rr = r + ti.static((1, -1, 0, 0)[sd])
+                            c2 = cc + ti.static((0, 0, 1, -1)[sd])
+                            if 0 <= rr < h and 0 <= c2 < w:
+                                jc = rr * w + c2
+                                if c.p32[ob + jc] < 0 and c.known[ks + jc] != 1:
+                                    c.p32[ob + jc] = d1
+                                    c.queue[qb + tail] = jc
+                                    tail += 1
+                                    left -= ti.cast((c.pu64[nb_need + (jc >> 6)] >> ti.cast(jc & 63, ti.u64)) & ti.u64(1), ti.i32)
                     c.p32[vb + a] = ti.select(head < tail, 2, 1)
             for q in range(nw):
                 c.pu64[thn + q] = c.pu64[nb_need + q]
