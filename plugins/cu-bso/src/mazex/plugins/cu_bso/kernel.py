@@ -19,13 +19,7 @@ class CuBsoKernel(SelectorKernel):
             # walls and unknown cells (a bitset each)
             "cost_map": (np.uint64, 4 * nw, None),
             "cost_map_ok": (np.int32, 1, 0),              # the walls bitset holds
-            # a member's distances hold: 1 everywhere, 2 on the cells of need_then only
-            "cost_valid": (np.int32, agents, 0),
-            # the cells P and choose read: unknown on the pass's map and in a member's region;
-            # need_then: the need of the last pass (what every partial distance map covers)
-            "need": (np.uint64, nw, None),
-            "need_then": (np.uint64, nw, 0),
-            "members": (np.int32, agents, None),          # the pass's members, in index order
+            "cost_valid": (np.int32, agents, 0),          # a member's distances hold
             "p_members": (np.int32, agents, 0),           # the member set of P
             "sort": (np.int32, agents, None),
         }
@@ -89,90 +83,37 @@ class CuBsoKernel(SelectorKernel):
             for q in range(nw):
                 if (c.pu64[cb + 3 * nw + q] & ~c.pu64[cb + nw + q]) != 0:
                     same_group = False
-            # need: the cells P and choose read (unknown, in some member's region: the regions
-            # are fixed during the update); a member's distances are needed there only
-            nb_need = k.seg(c, "selector.need", n)
-            thn = k.seg(c, "selector.need_then", n)
-            mlb = k.seg(c, "selector.members", n)
-            n_mem = 0
             for a in range(c.n_agents):
                 is_m = ti.cast(c.memb[mb + a] != 0, ti.i32)
                 if is_m != c.p32[pmb + a]:
                     same_group = False
                 c.p32[pmb + a] = is_m
-                if is_m != 0:
-                    c.p32[mlb + n_mem] = a
-                    n_mem += 1
-            n_need = 0
-            covered = True  # need within need_then: partial distances still hold
-            for q in range(nw):
-                nq = ti.u64(0)
-                uq = c.pu64[cb + 3 * nw + q]
-                while uq != 0:
-                    low, j = k.low_bit(uq)
-                    uq ^= low
-                    x = q * 64 + j
-                    for m in range(n_mem):
-                        if c.region[nb + c.p32[mlb + m] * hw + x] != 0:
-                            nq |= low
-                            break
-                c.pu64[nb_need + q] = nq
-                n_need += ti.cast(ti.math.popcnt(nq), ti.i32)
-                if (nq & ~c.pu64[thn + q]) != 0:
-                    covered = False
-            for m in range(n_mem):
-                a = c.p32[mlb + m]
-                if c.p32[vb + a] == 2 and not covered:
-                    c.p32[vb + a] = 0
-                if c.p32[vb + a] == 0:
-                    # walls-only BFS of the member (agents do not block), stopped once every
-                    # needed cell is found (BFS distances are final when found)
-                    ob = costb + a * hw
-                    qb = n * (hw + 1)
-                    w = c.w
-                    h = c.h
-                    for x in range(hw):
-                        c.p32[ob + x] = -1
-                    s0 = c.pos[(mb + a) * 2] * w + c.pos[(mb + a) * 2 + 1]
-                    c.p32[ob + s0] = 0
-                    c.queue[qb] = s0
-                    left = n_need - ti.cast((c.pu64[nb_need + (s0 >> 6)] >> ti.cast(s0 & 63, ti.u64)) & ti.u64(1), ti.i32)
-                    head = 0
-                    tail = 1
-                    while head < tail and left > 0:
-                        cell = c.queue[qb + head]
-                        head += 1
-                        r = ti.raw_div(cell, w)
-                        cc = cell - r * w
-                        d1 = c.p32[ob + cell] + 1
-                        for sd in ti.static(range(4)):
-                            rr = r + ti.static((1, -1, 0, 0)[sd])
-                            c2 = cc + ti.static((0, 0, 1, -1)[sd])
-                            if 0 <= rr < h and 0 <= c2 < w:
-                                jc = rr * w + c2
-                                if c.p32[ob + jc] < 0 and c.known[ks + jc] != 1:
-                                    c.p32[ob + jc] = d1
-                                    c.queue[qb + tail] = jc
-                                    tail += 1
-                                    left -= ti.cast((c.pu64[nb_need + (jc >> 6)] >> ti.cast(jc & 63, ti.u64)) & ti.u64(1), ti.i32)
-                    c.p32[vb + a] = ti.select(head < tail, 2, 1)
-            for q in range(nw):
-                c.pu64[thn + q] = c.pu64[nb_need + q]
+                if is_m != 0 and c.p32[vb + a] == 0:
+                    # walls-only BFS of the member (agents do not block)
+                    k.bfs_cand(c.known, ks, c.p32, costb + a * hw, c.queue, n * (hw + 1),
+                               c.pos[(mb + a) * 2], c.pos[(mb + a) * 2 + 1], c.h, c.w,
+                               c.known, ks, c.region, ks, c.target, c.taken, n * hw, 0, 0,
+                               False, False)
+                    c.p32[vb + a] = 1
             if not same_group:
                 for q in range(nw):
                     c.pu64[cb + nw + q] = c.pu64[cb + 3 * nw + q]
-                # P for every member at once: on each needed cell, sort the members' finite
-                # distances; a member's P is the count of strictly smaller ones (the same as
-                # counting the others)
-                for q in range(nw):
-                    bits = c.pu64[nb_need + q]
-                    while bits != 0:
-                        low, jb = k.low_bit(bits)
-                        bits ^= low
-                        x = q * 64 + jb
-                        m = 0
-                        for mi in range(n_mem):
-                            ck = c.p32[costb + c.p32[mlb + mi] * hw + x]
+            # P for every member at once: on each unknown cell, sort the members' finite
+            # distances; a member's P is the count of strictly smaller ones (the same as
+            # counting the others)
+            for x in range(hw * ti.cast(not same_group, ti.i32)):
+                # only cells a member may take: unknown, in some member's region (the regions
+                # are fixed during the update)
+                mine = 0
+                if c.known[ks + x] == -1:
+                    for a in range(c.n_agents):
+                        if c.memb[mb + a] != 0 and c.region[nb + a * hw + x] != 0:
+                            mine = 1
+                if mine != 0:
+                    m = 0
+                    for a in range(c.n_agents):
+                        if c.memb[mb + a] != 0:
+                            ck = c.p32[costb + a * hw + x]
                             if ck >= 0:
                                 j = m
                                 while j > 0 and c.p32[sb + j - 1] > ck:
@@ -180,9 +121,9 @@ class CuBsoKernel(SelectorKernel):
                                     j -= 1
                                 c.p32[sb + j] = ck
                                 m += 1
-                        for mi in range(n_mem):
-                            pa = costb + c.p32[mlb + mi] * hw + x
-                            ck = c.p32[pa]
+                    for a in range(c.n_agents):
+                        if c.memb[mb + a] != 0:
+                            ck = c.p32[costb + a * hw + x]
                             if ck >= 0:
                                 lo = 0
                                 hi = m
@@ -192,7 +133,7 @@ class CuBsoKernel(SelectorKernel):
                                         lo = mid + 1
                                     else:
                                         hi = mid
-                                c.p32[pcb + c.p32[mlb + mi] * hw + x] = lo
+                                c.p32[pcb + a * hw + x] = lo
 
         @ti.func
         def choose(c: ti.template(), n, slot, use, stamp, first):
@@ -206,24 +147,16 @@ class CuBsoKernel(SelectorKernel):
             best_p = k.big
             best_c = k.big
             best_rank = k.big
-            # the candidates lie in the pass's need (unknown on the members' shared map, in a
-            # member's region), in increasing cell order as a scan of the grid would meet them
-            nb_need = k.seg(c, "selector.need", n)
-            for q in range((hw + 63) >> 6):
-                bits = c.pu64[nb_need + q]
-                while bits != 0:
-                    low, jb = k.low_bit(bits)
-                    bits ^= low
-                    x = q * 64 + jb
-                    own = c.p32[ob + x]
-                    if own >= 0 and c.known[ks + x] == -1 and c.region[ks + x] != 0:
-                        p = c.p32[pb + x]
-                        rk = k.tie_rank(c, n, slot, x)
-                        if p < best_p or (p == best_p and (own < best_c or (own == best_c and rk < best_rank))):
-                            best_p = p
-                            best_c = own
-                            best_rank = rk
-                            best = x
+            for x in range(hw):
+                own = c.p32[ob + x]
+                if own >= 0 and c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                    p = c.p32[pb + x]
+                    rk = k.tie_rank(c, n, slot, x)
+                    if p < best_p or (p == best_p and (own < best_c or (own == best_c and rk < best_rank))):
+                        best_p = p
+                        best_c = own
+                        best_rank = rk
+                        best = x
             return best
 
         self.begin_update = begin_update
