@@ -1,0 +1,23 @@
+"""Runs on which a kernel form once parted from its numpy form, kept as regressions.
+
+A cu-bso change (a member's BFS stopped once the cells P and choose read were found, and partial
+distances were reused by a later pass) changed 7 of the full study's 8,000 cu-bso runs; the golden
+rows and ``tests/test_fused.py`` had not caught it, the full study did. It was reverted."""
+
+import pytest
+
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
+
+TIMING = ("compute_seconds", "exploration_time")
+
+
+@pytest.mark.parametrize("agents, obstacle_prob, seed", [(10, 0.85, 3770688733),
+                                                         (20, 0.15, 1164342157),
+                                                         (15, 0.15, 645740829)])
+def test_cu_bso_kernel_form_equals_its_numpy_form_on_the_study_runs_it_once_changed(
+        agents, obstacle_prob, seed):
+    rows = [run_batch(ExperimentConfig(selector="cu-bso", agents=agents, obstacle_prob=obstacle_prob,
+                                       size=30, options=ModelOptions(fused=fused)), [seed])[0]
+            for fused in (True, False)]
+    fused, numpy = ({k: v for k, v in r.items() if k not in TIMING} for r in rows)
+    assert fused == numpy
