@@ -271,6 +271,19 @@ def heat_funcs(cap_g: int, cap_s: int):
         return (u[nb0[j]] + u[nb1[j]] + u[nb2[j]] + u[nb3[j]] + sv[j]) / dv[j]
 
     @ti.func
+    def _ball_join(mb, sb, st, i, x, r, c, d, v, s_val):
+        # cell x = (r, c), at path length d from the targets and of masked value v, joins the
+        # ball in slot i (seen this step; its row is written when it leaves the queue, and until
+        # then nb0 holds its row number, lvl its column)
+        seen[mb + x] = st
+        slot[mb + x] = i
+        dist[mb + x] = d
+        cell[sb + i] = x
+        lvl[sb + i] = c
+        nb0[sb + i] = r
+        sv[sb + i] = ti.select(v == -1, s_val, 0.0)
+
+    @ti.func
     def _local_row(mb, sb, st, j, r, c, zero, bnd, known: ti.template(), kb,
                    blocked: ti.template(), bb, thr, region: ti.template(), rb, s_val, alpha,
                    h, w):
@@ -396,13 +409,7 @@ def heat_funcs(cap_g: int, cap_s: int):
                     x = r * w + c
                     v = _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w)
                     if v <= 0 and seen[mb + x] != st:
-                        seen[mb + x] = st
-                        slot[mb + x] = n_b
-                        dist[mb + x] = 0
-                        cell[sb + n_b] = x
-                        lvl[sb + n_b] = c
-                        nb0[sb + n_b] = r
-                        sv[sb + n_b] = ti.select(v == -1, s_val, 0.0)
+                        _ball_join(mb, sb, st, n_b, x, r, c, 0, v, s_val)
                         n_b += 1
             for k in range(n_targets):
                 r = targets[tb + 2 * k]
@@ -417,13 +424,7 @@ def heat_funcs(cap_g: int, cap_s: int):
                             if v <= 0:
                                 x = rr * w + cc
                                 if seen[mb + x] != st and n_b < hw - 2:
-                                    seen[mb + x] = st
-                                    slot[mb + x] = n_b
-                                    dist[mb + x] = 1
-                                    cell[sb + n_b] = x
-                                    lvl[sb + n_b] = cc
-                                    nb0[sb + n_b] = rr
-                                    sv[sb + n_b] = ti.select(v == -1, s_val, 0.0)
+                                    _ball_join(mb, sb, st, n_b, x, rr, cc, 1, v, s_val)
                                     n_b += 1
             head = 0
             while head < n_b:
@@ -452,13 +453,7 @@ def heat_funcs(cap_g: int, cap_s: int):
                             if seen[mb + j] == st:
                                 nv = sb + slot[mb + j]
                             elif n_b < hw - 2:
-                                seen[mb + j] = st
-                                slot[mb + j] = n_b
-                                dist[mb + j] = d1
-                                cell[sb + n_b] = j
-                                lvl[sb + n_b] = cc
-                                nb0[sb + n_b] = rr
-                                sv[sb + n_b] = ti.select(v == -1, s_val, 0.0)
+                                _ball_join(mb, sb, st, n_b, j, rr, cc, d1, v, s_val)
                                 nv = sb + n_b
                                 n_b += 1
                         if k == 0:
