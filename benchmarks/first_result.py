@@ -5,9 +5,8 @@
 Runs ``explore run`` with the defaults (cu-lvp, 4 agents, 30x30) and with ``--selector hedac``,
 each ``--repeats`` times in a fresh process with a warm kernel cache (the cases taking turns), and
 prints the median wall time (target: at most 1.0 s each). A single run that small takes the
-step-by-step path by default (``single_run_path`` in ``mazex.core.experiment``); the same two
-commands with ``--fused``
-(the whole-run kernel) are timed beside them. Then it splits one fresh process's time into its
+step-by-step path by default (``single_run_is_fused`` in ``mazex.core.experiment``); the same two
+commands with ``--fused`` (the whole-run kernel) are timed beside them. Then it splits one fresh process's time into its
 parts: the interpreter's start and exit, the imports, the command line (typer, the plugins'
 entry points, the checks), Taichi's start, the kernels' tracing (Taichi's Python front end, which
 runs even when the compiled kernel comes from its cache) and first launches (Taichi optimises and

@@ -156,10 +156,10 @@ def test_a_single_small_run_takes_the_step_path_unless_asked():
     """First result fast (issue 11): with no path asked for, one run on at most 32 x 32 cells
     takes the step path (no whole-run kernel to load, about 0.7 s a process), a larger run or a
     batch the fused path; ``--fused``/``--no-fused`` choose. The results are the same."""
-    from mazex.core.experiment import QUICK_RUN_CELLS, single_run_path
+    from mazex.core.experiment import QUICK_RUN_CELLS, single_run_is_fused
 
     assert QUICK_RUN_CELLS == 1024
-    assert not single_run_path(31, 31) and not single_run_path(32, 32) and single_run_path(33, 33)
+    assert not single_run_is_fused(31, 31) and not single_run_is_fused(32, 32) and single_run_is_fused(33, 33)
     small = ("run", "--selector", "nf", "--size", "11", "--agents", "2", "--profile", "--json")
     phases = lambda r: set(json.loads(r.stdout)["profile"]["seconds"])  # noqa: E731
     auto, fused = invoke(*small), invoke(*small, "--fused")

@@ -20,7 +20,7 @@ from typer.core import TyperGroup
 
 from mazex.core import ExperimentConfig, ExploreError, ModelOptions, PluginError
 from mazex.core.experiment import (QUICK_RUN_CELLS, default_selector, load_kernels, run_batch,
-                                   single_run_path)
+                                   single_run_is_fused)
 from mazex.core.maze import grid_shape
 from mazex.core.maps import load_map, map_config, map_factory, parse_starts
 from mazex.core.plugins import default_registry
@@ -324,7 +324,7 @@ def run(
         raise ExploreError("--starts needs --map (generated mazes draw their starts from the seed)")
     if fused is None and batch == 1:
         rows, cols = spec.grid.shape if spec is not None else grid_shape(config.size)
-        if not single_run_path(rows, cols):
+        if not single_run_is_fused(rows, cols):
             config = replace(config, options=replace(config.options, fused=False))
             if verbose():
                 typer.echo(f"step-by-step path: one run on {rows} x {cols} cells (at most "

@@ -138,11 +138,11 @@ def _load_key(config: ExperimentConfig, plugins: tuple, shape: tuple, hooks: tup
 
 
 #: The largest grid (cells) on which a single run, with no path asked for, takes the step-by-step
-#: path (:func:`single_run_path`).
+#: path (:func:`single_run_is_fused`).
 QUICK_RUN_CELLS = 32 * 32
 
 
-def single_run_path(rows: int, cols: int) -> bool:
+def single_run_is_fused(rows: int, cols: int) -> bool:
     """Whether one run on a ``rows x cols`` grid should take the fused path (``True``) or the
     step-by-step path (``False``) when the caller has not chosen: ``explore run``'s default.
 
