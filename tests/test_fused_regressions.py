@@ -21,3 +21,16 @@ def test_cu_bso_kernel_form_equals_its_numpy_form_on_the_study_runs_it_once_chan
             for fused in (True, False)]
     fused, numpy = ({k: v for k, v in r.items() if k not in TIMING} for r in rows)
     assert fused == numpy
+
+
+@pytest.mark.parametrize("agents, obstacle_prob, seeds", [(20, 0.15, range(4)), (10, 0.85, range(4)),
+                                                          (2, 0.5, range(4))])
+def test_cu_bso_lazy_bfs_equals_the_numpy_form(agents, obstacle_prob, seeds):
+    # the kernel form grows each member's BFS only as deep as a choice needs and answers at the
+    # first level with a P = 0 candidate; with 20 agents in an open maze many choices have none
+    # and take the full count, with 2 agents nearly all answer early: both must equal numpy's
+    rows = [run_batch(ExperimentConfig(selector="cu-bso", agents=agents, obstacle_prob=obstacle_prob,
+                                       size=30, options=ModelOptions(fused=fused)), list(seeds))
+            for fused in (True, False)]
+    fused, numpy = ([{k: v for k, v in r.items() if k not in TIMING} for r in rs] for rs in rows)
+    assert fused == numpy

@@ -1,6 +1,14 @@
 """``cu-bso``'s kernel form: the unknown cell of the agent's region where its rank ``P`` among the
 group (members strictly nearer by walls-only path length) is lowest, then the nearest, then
-tie order."""
+tie order.
+
+The members' walls-only BFS are *lazy*: each is grown only as deep as a choice needs, and kept
+(its distances, its queue in BFS order, how far it has got) for the rest of the goal update while
+the walls are the same. A choice walks its own BFS level by level; at the first level holding a
+candidate that no other member reaches at a smaller depth (``P = 0``), the answer is that level's
+candidate with ``P = 0`` first in tie order: no candidate nearer has ``P = 0``, and ``P`` is never
+below 0. Only when the agent's whole BFS holds no such candidate are every member's BFS
+completed and ``P`` counted on each candidate, as the rule states it."""
 
 import numpy as np
 
@@ -14,126 +22,119 @@ class CuBsoKernel(SelectorKernel):
         nw = (h * w + 63) // 64
         return {
             "cost": (np.int32, agents * h * w, None),     # each member's walls-only distances
-            "p_count": (np.int32, agents * h * w, None),  # each member's P per cell
-            # the map the distances were computed on: walls, unknown cells of P, this pass's
-            # walls and unknown cells (a bitset each)
-            "cost_map": (np.uint64, 4 * nw, None),
-            "cost_map_ok": (np.int32, 1, 0),              # the walls bitset holds
-            "cost_valid": (np.int32, agents, 0),          # a member's distances hold
-            "p_members": (np.int32, agents, 0),           # the member set of P
-            "sort": (np.int32, agents, None),
+            "order": (np.int32, agents * h * w, None),    # each member's BFS queue (BFS order)
+            "head": (np.int32, agents, 0),                # cells of the queue expanded
+            "tail": (np.int32, agents, 0),                # cells of the queue found
+            # the walls the distances were computed on, and this pass's (a bitset each)
+            "walls": (np.uint64, 2 * nw, None),
+            "walls_ok": (np.int32, 1, 0),                 # the walls bitset holds
+            "started": (np.int32, agents, 0),             # a member's BFS holds
         }
 
     def build(self, k):
         ti = k.ti
         bit = k.bit
+        big = k.big
 
         @ti.func
         def begin_update(c: ti.template(), n):
-            # agents have moved since the last update: nothing computed then holds
-            c.p32[k.seg(c, "selector.cost_map_ok", n)] = 0
-            vb = k.seg(c, "selector.cost_valid", n)
-            pb = k.seg(c, "selector.p_members", n)
+            # agents have moved since the last update: no BFS of then holds
+            c.p32[k.seg(c, "selector.walls_ok", n)] = 0
+            vb = k.seg(c, "selector.started", n)
             for a in range(c.n_agents):
                 c.p32[vb + a] = 0
-                c.p32[pb + a] = -1
 
         @ti.func
         def prepare_pass(c: ti.template(), n, slot):
             # cu-bso's distances ignore agent marks and whether a cell is free or unknown: they
             # depend on the map's walls only, and positions do not change during the update. So
-            # an earlier pass's distances hold while the walls are the same, and its P while the
-            # group is too and every unknown cell now was unknown then (P was computed on those).
+            # a BFS of an earlier pass holds (and can grow further) while the walls are the same.
             hw = c.hw
             nw = (hw + 63) >> 6
-            mb = n * c.n_agents
-            nb = mb * hw
-            ks = nb + slot * hw
-            cb = k.seg(c, "selector.cost_map", n)
-            okb = k.seg(c, "selector.cost_map_ok", n)
-            vb = k.seg(c, "selector.cost_valid", n)
-            pmb = k.seg(c, "selector.p_members", n)
-            costb = k.seg(c, "selector.cost", n)
-            pcb = k.seg(c, "selector.p_count", n)
-            sb = k.seg(c, "selector.sort", n)
+            ks = (n * c.n_agents + slot) * hw
+            wb = k.seg(c, "selector.walls", n)
+            okb = k.seg(c, "selector.walls_ok", n)
+            vb = k.seg(c, "selector.started", n)
             for q in range(nw):
                 wq = ti.u64(0)
-                uq = ti.u64(0)
                 for j in range(64):
                     x = q * 64 + j
                     if x < hw:
-                        v = c.known[ks + x]
-                        if v == 1:
+                        if c.known[ks + x] == 1:
                             wq |= bit(x)
-                        elif v == -1:
-                            uq |= bit(x)
-                c.pu64[cb + 2 * nw + q] = wq
-                c.pu64[cb + 3 * nw + q] = uq
+                c.pu64[wb + nw + q] = wq
             same_walls = c.p32[okb] != 0
             for q in range(nw):
-                if c.pu64[cb + q] != c.pu64[cb + 2 * nw + q]:
+                if c.pu64[wb + q] != c.pu64[wb + nw + q]:
                     same_walls = False
             if not same_walls:
                 for q in range(nw):
-                    c.pu64[cb + q] = c.pu64[cb + 2 * nw + q]
+                    c.pu64[wb + q] = c.pu64[wb + nw + q]
                 for a in range(c.n_agents):
                     c.p32[vb + a] = 0
                 c.p32[okb] = 1
-            same_group = same_walls
-            for q in range(nw):
-                if (c.pu64[cb + 3 * nw + q] & ~c.pu64[cb + nw + q]) != 0:
-                    same_group = False
+
+        @ti.func
+        def grow(c: ti.template(), n, a, ks, depth):
+            # member a's walls-only BFS (agents do not block) on the map at known[ks:], grown
+            # until every cell within depth steps is found (started on a's cell if it was not)
+            hw = c.hw
+            w = c.w
+            h = c.h
+            db = k.seg(c, "selector.cost", n) + a * hw
+            qb = k.seg(c, "selector.order", n) + a * hw
+            hb = k.seg(c, "selector.head", n) + a
+            tb = k.seg(c, "selector.tail", n) + a
+            vb = k.seg(c, "selector.started", n) + a
+            if c.p32[vb] == 0:
+                for x in range(hw):
+                    c.p32[db + x] = -1
+                p = (n * c.n_agents + a) * 2
+                src = c.pos[p] * w + c.pos[p + 1]
+                c.p32[db + src] = 0
+                c.p32[qb] = src
+                c.p32[hb] = 0
+                c.p32[tb] = 1
+                c.p32[vb] = 1
+            head = c.p32[hb]
+            tail = c.p32[tb]
+            while head < tail and c.p32[db + c.p32[qb + head]] < depth:
+                cell = c.p32[qb + head]
+                head += 1
+                r = ti.raw_div(cell, w)
+                col = cell - r * w
+                d1 = c.p32[db + cell] + 1
+                for j in range(4):
+                    rr, cc = k.step(r, col, j)
+                    if 0 <= rr < h and 0 <= cc < w:
+                        x = rr * w + cc
+                        if c.p32[db + x] < 0 and c.known[ks + x] != 1:
+                            c.p32[db + x] = d1
+                            c.p32[qb + tail] = x
+                            tail += 1
+            c.p32[hb] = head
+            c.p32[tb] = tail
+
+        @ti.func
+        def closer_count(c: ti.template(), n, slot, x, own):
+            # P of cell x: the other members whose BFS found x at fewer steps than own (each
+            # grown to depth own - 1 at least by the caller)
+            mb = n * c.n_agents
+            cb = k.seg(c, "selector.cost", n)
+            count = 0
             for a in range(c.n_agents):
-                is_m = ti.cast(c.memb[mb + a] != 0, ti.i32)
-                if is_m != c.p32[pmb + a]:
-                    same_group = False
-                c.p32[pmb + a] = is_m
-                if is_m != 0 and c.p32[vb + a] == 0:
-                    # walls-only BFS of the member (agents do not block)
-                    k.bfs_cand(c.known, ks, c.p32, costb + a * hw, c.queue, n * (hw + 1),
-                               c.pos[(mb + a) * 2], c.pos[(mb + a) * 2 + 1], c.h, c.w,
-                               c.known, ks, c.region, ks, c.target, c.taken, n * hw, 0, 0,
-                               False, False)
-                    c.p32[vb + a] = 1
-            if not same_group:
-                for q in range(nw):
-                    c.pu64[cb + nw + q] = c.pu64[cb + 3 * nw + q]
-            # P for every member at once: on each unknown cell, sort the members' finite
-            # distances; a member's P is the count of strictly smaller ones (the same as
-            # counting the others)
-            for x in range(hw * ti.cast(not same_group, ti.i32)):
-                # only cells a member may take: unknown, in some member's region (the regions
-                # are fixed during the update)
-                mine = 0
-                if c.known[ks + x] == -1:
-                    for a in range(c.n_agents):
-                        if c.memb[mb + a] != 0 and c.region[nb + a * hw + x] != 0:
-                            mine = 1
-                if mine != 0:
-                    m = 0
-                    for a in range(c.n_agents):
-                        if c.memb[mb + a] != 0:
-                            ck = c.p32[costb + a * hw + x]
-                            if ck >= 0:
-                                j = m
-                                while j > 0 and c.p32[sb + j - 1] > ck:
-                                    c.p32[sb + j] = c.p32[sb + j - 1]
-                                    j -= 1
-                                c.p32[sb + j] = ck
-                                m += 1
-                    for a in range(c.n_agents):
-                        if c.memb[mb + a] != 0:
-                            ck = c.p32[costb + a * hw + x]
-                            if ck >= 0:
-                                lo = 0
-                                hi = m
-                                while lo < hi:
-                                    mid = (lo + hi) // 2
-                                    if c.p32[sb + mid] < ck:
-                                        lo = mid + 1
-                                    else:
-                                        hi = mid
-                                c.p32[pcb + a * hw + x] = lo
+                if a != slot and c.memb[mb + a] != 0:
+                    d = c.p32[cb + a * c.hw + x]
+                    if 0 <= d < own:
+                        count += 1
+            return count
+
+        @ti.func
+        def grow_others(c: ti.template(), n, slot, ks, depth):
+            mb = n * c.n_agents
+            for a in range(c.n_agents):
+                if a != slot and c.memb[mb + a] != 0:
+                    grow(c, n, a, ks, depth)
 
         @ti.func
         def choose(c: ti.template(), n, slot, use, stamp, first):
@@ -141,22 +142,56 @@ class CuBsoKernel(SelectorKernel):
                 prepare_pass(c, n, slot)
             hw = c.hw
             ks = (n * c.n_agents + slot) * hw
-            ob = k.seg(c, "selector.cost", n) + slot * hw
-            pb = k.seg(c, "selector.p_count", n) + slot * hw
+            db = k.seg(c, "selector.cost", n) + slot * hw
+            qb = k.seg(c, "selector.order", n) + slot * hw
+            tb = k.seg(c, "selector.tail", n) + slot
             best = -1
-            best_p = k.big
-            best_c = k.big
-            best_rank = k.big
-            for x in range(hw):
-                own = c.p32[ob + x]
-                if own >= 0 and c.known[ks + x] == -1 and c.region[ks + x] != 0:
-                    p = c.p32[pb + x]
-                    rk = k.tie_rank(c, n, slot, x)
-                    if p < best_p or (p == best_p and (own < best_c or (own == best_c and rk < best_rank))):
-                        best_p = p
-                        best_c = own
-                        best_rank = rk
-                        best = x
+            # the levels of the slot's BFS in turn, until one holds a candidate with P = 0
+            level = 0
+            lo = 0
+            exhausted = False
+            while best < 0 and not exhausted:
+                grow(c, n, slot, ks, level)  # every cell at level steps is found
+                hi = lo
+                has_cand = False
+                tail = c.p32[tb]
+                while hi < tail and c.p32[db + c.p32[qb + hi]] == level:
+                    x = c.p32[qb + hi]
+                    if c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                        has_cand = True
+                    hi += 1
+                if hi == lo:
+                    exhausted = True  # no cell at this level: the BFS is complete
+                elif has_cand:
+                    grow_others(c, n, slot, ks, level - 1)
+                    best_rank = big
+                    for q in range(lo, hi):
+                        x = c.p32[qb + q]
+                        if c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                            if closer_count(c, n, slot, x, level) == 0:
+                                rk = k.tie_rank(c, n, slot, x)
+                                if rk < best_rank:
+                                    best_rank = rk
+                                    best = x
+                lo = hi
+                level += 1
+            if best < 0:
+                # no candidate with P = 0: every member's whole BFS, and P of each candidate
+                grow_others(c, n, slot, ks, big)
+                best_p = big
+                best_c = big
+                best_rank = big
+                for q in range(c.p32[tb]):
+                    x = c.p32[qb + q]
+                    if c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                        own = c.p32[db + x]
+                        p = closer_count(c, n, slot, x, own)
+                        rk = k.tie_rank(c, n, slot, x)
+                        if p < best_p or (p == best_p and (own < best_c or (own == best_c and rk < best_rank))):
+                            best_p = p
+                            best_c = own
+                            best_rank = rk
+                            best = x
             return best
 
         self.begin_update = begin_update
