@@ -136,6 +136,14 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
             c + ti.select(k == 2, 1, ti.select(k == 3, -1, 0))
 
     @ti.func
+    def neighbour(cell, w, k):
+        # neighbour k (0-3: down, up, right, left) of cell cell = row * w + col, for a cell
+        # inside the grid's outer ring: every map holds that ring as walls (the maze's own ring,
+        # a map file's or the padding added to it), so a search that never enters a wall never
+        # leaves the grid and needs no bounds check
+        return cell + ti.select(k == 0, w, ti.select(k == 1, -w, ti.select(k == 2, 1, -1)))
+
+    @ti.func
     def is_cand(known: ti.template(), ks, region: ti.template(), rs, target: ti.template(),
                 taken: ti.template(), db, x, use):
         # a goal candidate: unknown on the slot's map, in its region and the target area, and
@@ -174,25 +182,21 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
             if stop_at_nearest and dist[db + cell] >= dmin:
                 break
             head += 1
-            r = ti.raw_div(cell, w)
-            c = cell - r * w
             d1 = dist[db + cell] + 1
             for k in range(4):
-                rr, cc = step(r, c, k)
-                if 0 <= rr < h and 0 <= cc < w:
-                    jc = rr * w + cc
-                    v = known[ka + jc]
-                    ok = dist[db + jc] < 0 and v != 1
-                    if ti.static(agents_block):
-                        ok = ok and v != 2
-                    if ok:
-                        dist[db + jc] = d1
-                        queue[qb + tail] = jc
-                        tail += 1
-                        if ti.static(find):
-                            if is_cand(cand_map, cb, region, rs, target, taken, tb, jc, use):
-                                dmin = ti.min(dmin, d1)
-                                max_len = ti.max(max_len, d1 + 1)
+                jc = neighbour(cell, w, k)
+                v = known[ka + jc]
+                ok = dist[db + jc] < 0 and v != 1
+                if ti.static(agents_block):
+                    ok = ok and v != 2
+                if ok:
+                    dist[db + jc] = d1
+                    queue[qb + tail] = jc
+                    tail += 1
+                    if ti.static(find):
+                        if is_cand(cand_map, cb, region, rs, target, taken, tb, jc, use):
+                            dmin = ti.min(dmin, d1)
+                            max_len = ti.max(max_len, d1 + 1)
         return dmin, max_len, tail
 
     @ti.func
@@ -301,18 +305,14 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
             while head < tail and dist[db + g] < 0:
                 cell = queue[qb + head]
                 head += 1
-                r = ti.raw_div(cell, w)
-                c = cell - r * w
                 d1 = dist[db + cell] + 1
                 for k in range(4):
-                    rr, cc = step(r, c, k)
-                    if 0 <= rr < h and 0 <= cc < w:
-                        j = rr * w + cc
-                        v = known[ka + j]
-                        if dist[db + j] < 0 and v != 1 and v != 2 and (limit < 0 or steps_off[ka + j] <= limit):
-                            dist[db + j] = d1
-                            queue[qb + tail] = j
-                            tail += 1
+                    j = neighbour(cell, w, k)
+                    v = known[ka + j]
+                    if dist[db + j] < 0 and v != 1 and v != 2 and (limit < 0 or steps_off[ka + j] <= limit):
+                        dist[db + j] = d1
+                        queue[qb + tail] = j
+                        tail += 1
             if dist[db + g] > 0:
                 r = gr
                 c = gc
@@ -498,7 +498,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 idx += 1
 
     return SimpleNamespace(
-        ti=ti, big=big, step=step, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
+        ti=ti, big=big, step=step, neighbour=neighbour, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
         region_key=region_key, set_region=set_region,
         is_cand=is_cand, bfs_cand=bfs_cand, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
         nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,

@@ -80,7 +80,6 @@ class CuBsoKernel(SelectorKernel):
             # until every cell within depth steps is found (started on a's cell if it was not)
             hw = c.hw
             w = c.w
-            h = c.h
             db = k.seg(c, "selector.cost", n) + a * hw
             qb = k.seg(c, "selector.order", n) + a * hw
             hb = k.seg(c, "selector.head", n) + a
@@ -101,17 +100,13 @@ class CuBsoKernel(SelectorKernel):
             while head < tail and c.p32[db + c.p32[qb + head]] < depth:
                 cell = c.p32[qb + head]
                 head += 1
-                r = ti.raw_div(cell, w)
-                col = cell - r * w
                 d1 = c.p32[db + cell] + 1
                 for j in range(4):
-                    rr, cc = k.step(r, col, j)
-                    if 0 <= rr < h and 0 <= cc < w:
-                        x = rr * w + cc
-                        if c.p32[db + x] < 0 and c.known[ks + x] != 1:
-                            c.p32[db + x] = d1
-                            c.p32[qb + tail] = x
-                            tail += 1
+                    x = k.neighbour(cell, w, j)  # no bounds check: the outer ring is walls
+                    if c.p32[db + x] < 0 and c.known[ks + x] != 1:
+                        c.p32[db + x] = d1
+                        c.p32[qb + tail] = x
+                        tail += 1
             c.p32[hb] = head
             c.p32[tb] = tail
 
