@@ -133,3 +133,19 @@ def test_profile_phases_are_reported():
     fused = {}
     run_batch(ExperimentConfig(selector="nf", size=15), [0, 1], profile=fused)
     assert set(fused) == {"whole rounds (fused)"} and fused["whole rounds (fused)"] > 0
+
+
+@pytest.mark.parametrize("fused", [True, False])
+def test_a_maze_with_an_open_outer_ring_is_refused(fused):
+    # every map holds the outer ring as walls and the kernels' searches step to neighbours
+    # without bounds checks: a maze whose ring has a free cell gets a one-line error, not a
+    # search that walks off the grid
+    g = grid_from("""
+        #####
+        #...#
+        #....
+        #####
+    """)
+    cfg = ExperimentConfig(selector="nf", agents=1, options=ModelOptions(fused=fused))
+    with pytest.raises(ExploreError, match="outer ring"):
+        run_batch(cfg, [0], maze_factory=lambda s: (g, np.array([[1, 1]])))
