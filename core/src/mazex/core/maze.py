@@ -16,7 +16,6 @@ import numpy as np
 from mazex.core.errors import ExploreError
 
 FREE, WALL = 0, 1
-_DIRS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
 @dataclass(frozen=True)
@@ -62,12 +61,19 @@ def generate_maze(rows: int, cols: int, obstacle_prob: float, rng: np.random.Gen
     g = walk(perms, h, w, reenter_start=options.reenter_start)
     gh, gw = g.shape
     # 3. loops: every free cell opens its four neighbours with probability 1 - obstacle_prob
-    free = np.argwhere(g == FREE)
-    opens = rng.random(len(free)) < (1.0 - obstacle_prob)
-    for dr, dc in _DIRS:
-        rr, cc = free[opens, 0] + dr, free[opens, 1] + dc
-        ok = (rr >= 0) & (rr < gh) & (cc >= 0) & (cc < gw)
-        g[rr[ok], cc[ok]] = FREE
+    # (the free cells in row-major order, one draw each; the opened cells' neighbours inside
+    # the grid are freed, in any order: they all become free)
+    free = np.flatnonzero(g == FREE)
+    opens = rng.random(free.size) < (1.0 - obstacle_prob)
+    opener = np.zeros(gh * gw, dtype=bool)
+    opener[free[opens]] = True
+    opener = opener.reshape(gh, gw)
+    opened = np.zeros_like(opener)
+    opened[1:, :] |= opener[:-1, :]   # down
+    opened[:-1, :] |= opener[1:, :]   # up
+    opened[:, 1:] |= opener[:, :-1]   # right
+    opened[:, :-1] |= opener[:, 1:]   # left
+    g[opened] = FREE
     # 4-5. rewall the border, un-trap (in place, row-major over every cell, each cell seeing the
     # earlier openings), rewall
     untrap(g, enabled=options.untrap)
@@ -144,7 +150,7 @@ def check_grid(grid, ctx, name: str) -> np.ndarray:
         raise PluginError(f"{what} returned a grid of shape {g.shape}, expected {(ctx.rows, ctx.cols)}")
     if g.dtype.kind not in "biu":
         raise PluginError(f"{what} returned a grid of {g.dtype}, expected integers 0 (free) and 1 (wall)")
-    if not np.isin(g, (FREE, WALL)).all():
+    if g.size and not (g.min() >= FREE and g.max() <= WALL):
         raise PluginError(f"{what} returned cells other than 0 (free) and 1 (wall)")
     if not (g[0].all() and g[-1].all() and g[:, 0].all() and g[:, -1].all()):
         raise PluginError(f"{what} returned a grid whose outer ring is not all wall")

@@ -11,10 +11,17 @@ def voronoi_owner(interior: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """``(B, H, W)`` owner of each interior cell: the Manhattan-nearest start, lowest index on ties;
     ``-1`` on the border ring."""
     h, w = interior.shape
-    rr, cc = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")
-    d = (np.abs(rr[None, None] - starts[:, :, 0, None, None])
-         + np.abs(cc[None, None] - starts[:, :, 1, None, None]))  # (B, A, H, W)
-    owner = d.argmin(axis=1).astype(np.int16)  # argmin takes the first (lowest index) on ties
+    b, a = starts.shape[:2]
+    rows = np.arange(h, dtype=np.int32)[None, :, None]
+    cols = np.arange(w, dtype=np.int32)[None, None, :]
+    owner = np.zeros((b, h, w), dtype=np.int16)
+    nearest = np.full((b, h, w), np.iinfo(np.int32).max, dtype=np.int32)
+    for k in range(a):  # a strictly nearer start takes the cell: the lowest index wins ties
+        d = (np.abs(rows - starts[:, k, 0, None, None].astype(np.int32))
+             + np.abs(cols - starts[:, k, 1, None, None].astype(np.int32)))
+        nearer = d < nearest
+        nearest = np.where(nearer, d, nearest)
+        owner[nearer] = k
     owner[:, ~interior] = -1
     return owner
 
