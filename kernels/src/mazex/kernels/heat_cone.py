@@ -80,6 +80,8 @@ _MIN_ENTRIES = 1 << 16
 #: the local decision's ball radius (path length from the targets) and its most sweeps
 LOCAL_RADIUS = 10
 LOCAL_SWEEPS = 12
+#: the first stage's ball radius and sweeps (see _local)
+FIRST_RADIUS = 3
 
 
 def heat_funcs(cap_g: int, cap_s: int):
@@ -258,6 +260,16 @@ def heat_funcs(cap_g: int, cap_s: int):
         return v
 
     @ti.func
+    def _mval_in(known: ti.template(), kb, blocked: ti.template(), bb, thr, region: ti.template(),
+                 rb, i):
+        # _mval at cell i = r * w + c of the grid (no bounds check: a neighbour of an open cell
+        # is on the grid, the outer ring being walls on every map)
+        v = 1
+        if region[rb + i] != 0 and blocked[bb + i] <= thr:
+            v = ti.cast(known[kb + i], ti.i32)
+        return v
+
+    @ti.func
     def _dir(k):
         # neighbour k's offset (down, up, right, left), for runtime loops (one copy of their
         # body in the kernel: the local decision's loops are many, its compile time grows
@@ -335,14 +347,14 @@ def heat_funcs(cap_g: int, cap_s: int):
         hw = h * w
         g = (h + 2) * (w + 2)
         done = 0
-        # visit stamps: this call's two (the reach search's, the ball's), no resets
-        st = seen[mb + g] + 2
+        # visit stamps: this call's three (the reach search's, each stage's ball), no resets
+        st = seen[mb + g] + 3
         if st >= 1 << 30:
             for x in range(hw):
                 seen[mb + x] = 0
-            st = 2
+            st = 3
         seen[mb + g] = st
-        st_r = st - 1
+        st_r = st - 2
         # reach: an unknown cell connected to the agent's cell through open cells (the
         # agent's cell is the start whatever it holds)
         h0 = hr * w + hc
@@ -360,9 +372,9 @@ def heat_funcs(cap_g: int, cap_s: int):
                 dr, dc = _dir(k)
                 rr = r0 + dr
                 cc = c0 + dc
-                v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
+                j = rr * w + cc
+                v = _mval_in(known, kb, blocked, bb, thr, region, rb, j)
                 if v <= 0:
-                    j = rr * w + cc
                     if seen[mb + j] != st_r:
                         seen[mb + j] = st_r
                         lvl[sb + tail] = cc
@@ -392,140 +404,154 @@ def heat_funcs(cap_g: int, cap_s: int):
             u_top = 1.0 / alpha * (1.0 + 1e-6)
             rho = 4.0 / (4.0 + alpha) * (1.0 + 1e-12)
             margin = 64.0 * 1.1102230246251565e-16 * u_top / (1.0 - rho)
-            # the ball: open cells within LOCAL_RADIUS of the targets (open targets at 0, the
-            # open neighbours of closed ones at 1), at most hw - 2 of them; slot = queue
-            # position. The boundary slot (0 below, U above) is the last of the grid's
-            # (hw - 1), the targets' rows at hw + k and the zero slot at hw + n_targets (as
-            # heat_one's). A slot's row is written when it leaves the queue: every neighbour
-            # of a cell inside the radius is found then, and every cell of the ball once the
-            # shell (at the radius) is reached. Until then nb0 holds the cell's row.
-            bnd = sb + hw - 1
-            zero = sb + hw + n_targets
-            n_b = 0
-            for k in range(n_targets):
-                r = targets[tb + 2 * k]
-                c = targets[tb + 2 * k + 1]
-                if r >= 0 and r < h and c >= 0 and c < w:
-                    x = r * w + c
-                    v = _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w)
-                    if v <= 0 and seen[mb + x] != st:
-                        _ball_join(mb, sb, st, n_b, x, r, c, 0, v, s_val)
-                        n_b += 1
-            for k in range(n_targets):
-                r = targets[tb + 2 * k]
-                c = targets[tb + 2 * k + 1]
-                if r >= 0 and r < h and c >= 0 and c < w:
-                    if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) > 0:
-                        for kk in range(4):
-                            dr, dc = _dir(kk)
-                            rr = r + dr
-                            cc = c + dc
-                            v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
-                            if v <= 0:
-                                x = rr * w + cc
-                                if seen[mb + x] != st and n_b < hw - 2:
-                                    _ball_join(mb, sb, st, n_b, x, rr, cc, 1, v, s_val)
-                                    n_b += 1
-            head = 0
-            while head < n_b:
-                q = sb + head
-                x = cell[q]
-                c0 = lvl[q]
-                r0 = nb0[q]
-                d1 = dist[mb + x] + 1
-                head += 1
-                if d1 <= ti.static(LOCAL_RADIUS):
-                    cnt = 0
-                    n0 = zero
-                    n1 = zero
-                    n2 = zero
-                    n3 = zero
-                    for k in range(4):
-                        dr, dc = _dir(k)
-                        rr = r0 + dr
-                        cc = c0 + dc
-                        v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
-                        nv = zero
-                        if v <= 0:
-                            cnt += 1
-                            j = rr * w + cc
-                            nv = bnd
-                            if seen[mb + j] == st:
-                                nv = sb + slot[mb + j]
-                            elif n_b < hw - 2:
-                                _ball_join(mb, sb, st, n_b, j, rr, cc, d1, v, s_val)
-                                nv = sb + n_b
-                                n_b += 1
-                        if k == 0:
-                            n0 = nv
-                        elif k == 1:
-                            n1 = nv
-                        elif k == 2:
-                            n2 = nv
-                        else:
-                            n3 = nv
-                    nb0[q] = n0
-                    nb1[q] = n1
-                    nb2[q] = n2
-                    nb3[q] = n3
-                    dv[q] = ti.cast(cnt, ti.f64) + alpha
-                else:
-                    _local_row(mb, sb, st, q, r0, c0, zero, bnd, known, kb, blocked, bb, thr,
-                               region, rb, s_val, alpha, h, w)
-                ua[q] = 0.0
-                ub[q] = 0.0
-                uw[q] = u_top
-            for k in range(n_targets):
-                r = targets[tb + 2 * k]
-                c = targets[tb + 2 * k + 1]
-                if r >= 0 and r < h and c >= 0 and c < w:
-                    _local_row(mb, sb, st, sb + hw + k, r, c, zero, bnd, known, kb, blocked, bb,
-                               thr, region, rb, s_val, alpha, h, w)
-            ua[bnd] = 0.0
-            ub[bnd] = 0.0
-            uw[bnd] = u_top
-            ua[zero] = 0.0
-            ub[zero] = 0.0
-            uw[zero] = 0.0
-            for t in range(1, ti.min(big_t, ti.static(LOCAL_SWEEPS + 1))):
-                if done != 0:
-                    break
-                # l_t (Jacobi, ping-pong) and w_t (in place)
-                if t % 2 == 1:
-                    for q in range(n_b):
-                        ub[sb + q] = _local_f(ua, sb + q)
-                else:
-                    for q in range(n_b):
-                        ua[sb + q] = _local_f(ub, sb + q)
-                for q in range(n_b):
-                    uw[sb + q] = _local_f(uw, sb + q)
-                # the targets' bounds: the largest lower bound (the first of equal ones), and
-                # whether it beats every other upper bound by the margin
-                lo_best = -1.0
-                b = -1
-                for k in range(n_targets):
-                    r = targets[tb + 2 * k]
-                    c = targets[tb + 2 * k + 1]
-                    if r >= 0 and r < h and c >= 0 and c < w:
-                        lo = 0.0
-                        if t % 2 == 1:
-                            lo = _local_f(ub, sb + hw + k)
-                        else:
-                            lo = _local_f(ua, sb + hw + k)
-                        if lo > lo_best:
-                            lo_best = lo
-                            b = k
-                apart = 1
-                for k in range(n_targets):
-                    r = targets[tb + 2 * k]
-                    c = targets[tb + 2 * k + 1]
-                    if k != b and r >= 0 and r < h and c >= 0 and c < w:
-                        if not (lo_best - _local_f(uw, sb + hw + k) > margin):
-                            apart = 0
-                if apart != 0:
-                    done = 1
+            # Two stages: a ball of radius FIRST_RADIUS and as many sweeps, then one of
+            # LOCAL_RADIUS and LOCAL_SWEEPS sweeps. A ball's values at the cells within d of
+            # the targets after sweep s are those of any larger ball while d + s <= radius + 1
+            # (what lies farther has not reached them yet; the in-place w sweep goes outwards
+            # in slot order, so it too reaches one level farther a sweep), and the check at
+            # sweep t reads cells within 1 of the targets: so the first stage's checks are the
+            # second's first FIRST_RADIUS checks, and it settles those calls (about half on
+            # 30x30 mazes) on a ball of a few dozen cells. Its answer is exact in any case.
+            for stage in range(2):
+                if done == 0:
+                    radius = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_RADIUS))
+                    sweeps = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_SWEEPS))
+                    st_b = st - 1 + stage  # the stage's ball stamp
+                    # the ball: open cells within radius of the targets (open targets at 0, the
+                    # open neighbours of closed ones at 1), at most hw - 2 of them; slot = queue
+                    # position. The boundary slot (0 below, U above) is the last of the grid's
+                    # (hw - 1), the targets' rows at hw + k and the zero slot at hw + n_targets (as
+                    # heat_one's). A slot's row is written when it leaves the queue: every neighbour
+                    # of a cell inside the radius is found then, and every cell of the ball once the
+                    # shell (at the radius) is reached. Until then nb0 holds the cell's row.
+                    bnd = sb + hw - 1
+                    zero = sb + hw + n_targets
+                    n_b = 0
                     for k in range(n_targets):
-                        vals[vb + k] = ti.select(k == b, 1.0, 0.0)
+                        r = targets[tb + 2 * k]
+                        c = targets[tb + 2 * k + 1]
+                        if r >= 0 and r < h and c >= 0 and c < w:
+                            x = r * w + c
+                            v = _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w)
+                            if v <= 0 and seen[mb + x] != st_b:
+                                _ball_join(mb, sb, st_b, n_b, x, r, c, 0, v, s_val)
+                                n_b += 1
+                    for k in range(n_targets):
+                        r = targets[tb + 2 * k]
+                        c = targets[tb + 2 * k + 1]
+                        if r >= 0 and r < h and c >= 0 and c < w:
+                            if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) > 0:
+                                for kk in range(4):
+                                    dr, dc = _dir(kk)
+                                    rr = r + dr
+                                    cc = c + dc
+                                    v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
+                                    if v <= 0:
+                                        x = rr * w + cc
+                                        if seen[mb + x] != st_b and n_b < hw - 2:
+                                            _ball_join(mb, sb, st_b, n_b, x, rr, cc, 1, v, s_val)
+                                            n_b += 1
+                    head = 0
+                    while head < n_b:
+                        q = sb + head
+                        x = cell[q]
+                        c0 = lvl[q]
+                        r0 = nb0[q]
+                        d1 = dist[mb + x] + 1
+                        head += 1
+                        if d1 <= radius:
+                            cnt = 0
+                            n0 = zero
+                            n1 = zero
+                            n2 = zero
+                            n3 = zero
+                            for k in range(4):
+                                dr, dc = _dir(k)
+                                rr = r0 + dr
+                                cc = c0 + dc
+                                j = x + dr * w + dc
+                                v = _mval_in(known, kb, blocked, bb, thr, region, rb, j)
+                                nv = zero
+                                if v <= 0:
+                                    cnt += 1
+                                    nv = bnd
+                                    if seen[mb + j] == st_b:
+                                        nv = sb + slot[mb + j]
+                                    elif n_b < hw - 2:
+                                        _ball_join(mb, sb, st_b, n_b, j, rr, cc, d1, v, s_val)
+                                        nv = sb + n_b
+                                        n_b += 1
+                                if k == 0:
+                                    n0 = nv
+                                elif k == 1:
+                                    n1 = nv
+                                elif k == 2:
+                                    n2 = nv
+                                else:
+                                    n3 = nv
+                            nb0[q] = n0
+                            nb1[q] = n1
+                            nb2[q] = n2
+                            nb3[q] = n3
+                            dv[q] = ti.cast(cnt, ti.f64) + alpha
+                        else:
+                            _local_row(mb, sb, st_b, q, r0, c0, zero, bnd, known, kb, blocked, bb, thr,
+                                       region, rb, s_val, alpha, h, w)
+                        ua[q] = 0.0
+                        ub[q] = 0.0
+                        uw[q] = u_top
+                    for k in range(n_targets):
+                        r = targets[tb + 2 * k]
+                        c = targets[tb + 2 * k + 1]
+                        if r >= 0 and r < h and c >= 0 and c < w:
+                            _local_row(mb, sb, st_b, sb + hw + k, r, c, zero, bnd, known, kb, blocked, bb,
+                                       thr, region, rb, s_val, alpha, h, w)
+                    ua[bnd] = 0.0
+                    ub[bnd] = 0.0
+                    uw[bnd] = u_top
+                    ua[zero] = 0.0
+                    ub[zero] = 0.0
+                    uw[zero] = 0.0
+                    for t in range(1, ti.min(big_t, sweeps + 1)):
+                        if done != 0:
+                            break
+                        # l_t (Jacobi, ping-pong) and w_t (in place)
+                        # (one loop: the two are independent, w in place in slot order as before)
+                        if t % 2 == 1:
+                            for q in range(n_b):
+                                ub[sb + q] = _local_f(ua, sb + q)
+                                uw[sb + q] = _local_f(uw, sb + q)
+                        else:
+                            for q in range(n_b):
+                                ua[sb + q] = _local_f(ub, sb + q)
+                                uw[sb + q] = _local_f(uw, sb + q)
+                        # the targets' bounds: the largest lower bound (the first of equal ones), and
+                        # whether it beats every other upper bound by the margin
+                        lo_best = -1.0
+                        b = -1
+                        for k in range(n_targets):
+                            r = targets[tb + 2 * k]
+                            c = targets[tb + 2 * k + 1]
+                            if r >= 0 and r < h and c >= 0 and c < w:
+                                lo = 0.0
+                                if t % 2 == 1:
+                                    lo = _local_f(ub, sb + hw + k)
+                                else:
+                                    lo = _local_f(ua, sb + hw + k)
+                                if lo > lo_best:
+                                    lo_best = lo
+                                    b = k
+                        apart = 1
+                        for k in range(n_targets):
+                            r = targets[tb + 2 * k]
+                            c = targets[tb + 2 * k + 1]
+                            if k != b and r >= 0 and r < h and c >= 0 and c < w:
+                                if not (lo_best - _local_f(uw, sb + hw + k) > margin):
+                                    apart = 0
+                        if apart != 0:
+                            done = 1
+                            for k in range(n_targets):
+                                vals[vb + k] = ti.select(k == b, 1.0, 0.0)
         return done, found
 
     @ti.func
