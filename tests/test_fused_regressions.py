@@ -2,7 +2,9 @@
 
 A cu-bso change (a member's BFS stopped once the cells P and choose read were found, and partial
 distances were reused by a later pass) changed 7 of the full study's 8,000 cu-bso runs; the golden
-rows and ``tests/test_fused.py`` had not caught it, the full study did. It was reverted."""
+rows and ``tests/test_fused.py`` had not caught it, the full study did. It was reverted. The lazy
+member BFS that replaced it (grown only as deep as a choice needs, never cut off and reused) is
+checked here too, on runs that take both its early answer and its full count."""
 
 import pytest
 
