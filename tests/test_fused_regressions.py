@@ -36,3 +36,19 @@ def test_cu_bso_lazy_bfs_equals_the_numpy_form(agents, obstacle_prob, seeds):
             for fused in (True, False)]
     fused, numpy = ([{k: v for k, v in r.items() if k not in TIMING} for r in rs] for rs in rows)
     assert fused == numpy
+
+
+def test_hedac_runs_do_not_depend_on_the_grids_run_before_in_the_process():
+    # the heat scratch outlives a launch and serves grids of every size; its visit stamps come
+    # from one counter, so an entry stamped while it served another grid can never pass for one
+    # of this call's (the counter once sat at a grid-dependent entry, which another grid's
+    # cells share)
+    def rows(size, seeds):
+        out = run_batch(ExperimentConfig(selector="hedac", agents=4, size=size, obstacle_prob=0.85),
+                        list(seeds))
+        return [{k: v for k, v in r.items() if k not in TIMING} for r in out]
+
+    first = rows(30, range(6))
+    rows(15, range(40))
+    rows(45, range(2))
+    assert rows(30, range(6)) == first

@@ -124,9 +124,11 @@ def heat_funcs(cap_g: int, cap_s: int):
     dist, slot, queue = (field(ti.i32, cap_g) for _ in range(3))
     cell, lvl, nb0, nb1, nb2, nb3 = (field(ti.i32, cap_s) for _ in range(6))
     sv, dv, ua, ub = (field(ti.f64, cap_s) for _ in range(4))
-    # the local decision's own: visit stamps per grid entry (the part's last grid entry holds
-    # its counter) and the upper bound's values per slot
-    seen = field(ti.i32, cap_g)
+    # the local decision's own: visit stamps per grid entry, drawn from one counter for every
+    # part (so a stamp is never reused, whatever grid or part an entry served before), and the
+    # upper bound's values per slot
+    seen = field(ti.i64, cap_g)
+    stamps = field(ti.i64, 1)
     uw = field(ti.f64, cap_s)
     # the refined decision's: each slot's distance from the targets, and per distance the
     # largest change and the largest value
@@ -345,15 +347,10 @@ def heat_funcs(cap_g: int, cap_s: int):
         # exact value; a target whose lower bound exceeds every other's upper bound by more
         # than 4 E (64 units here) holds the strictly largest value of the reference.
         hw = h * w
-        g = (h + 2) * (w + 2)
         done = 0
-        # visit stamps: this call's three (the reach search's, each stage's ball), no resets
-        st = seen[mb + g] + 3
-        if st >= 1 << 30:
-            for x in range(hw):
-                seen[mb + x] = 0
-            st = 3
-        seen[mb + g] = st
+        # visit stamps: this call's three (the reach search's, each stage's ball), above every
+        # stamp any earlier call of any part left in the entries (one 64-bit counter for all)
+        st = ti.atomic_add(stamps[0], 3) + 3
         st_r = st - 2
         # reach: an unknown cell connected to the agent's cell through open cells (the
         # agent's cell is the start whatever it holds)
