@@ -84,11 +84,12 @@ LOCAL_SWEEPS = 12
 FIRST_RADIUS = 3
 
 
-def heat_funcs(cap_g: int, cap_s: int):
+def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
     """Scratch fields for ``cap_g`` grid entries and ``cap_s`` slots, and ``heat_one``, the
     Taichi function that computes the heat at a few cells of one grid in them (each grid being
     worked on at the same time needs its own part of the scratch). Returns ``(heat_one, tree)``,
-    ``tree`` the fields' SNode tree.
+    ``tree`` the fields' SNode tree. ``part_entries``: the size of each part, every part starting
+    at a multiple of it (as :func:`heat_pool`'s do); ``decide`` needs it.
 
     ``heat_one(mb, sb, known, kb, blocked, bb, thr, region, rb, hr, hc, targets, tb, n_targets,
     vals, vb, alpha, big_t, h, w, decide)``: the grid's known map at ``known[kb:]``, its blocked
@@ -124,11 +125,9 @@ def heat_funcs(cap_g: int, cap_s: int):
     dist, slot, queue = (field(ti.i32, cap_g) for _ in range(3))
     cell, lvl, nb0, nb1, nb2, nb3 = (field(ti.i32, cap_s) for _ in range(6))
     sv, dv, ua, ub = (field(ti.f64, cap_s) for _ in range(4))
-    # the local decision's own: visit stamps per grid entry, drawn from one counter for every
-    # part (so a stamp is never reused, whatever grid or part an entry served before), and the
-    # upper bound's values per slot
-    seen = field(ti.i64, cap_g)
-    stamps = field(ti.i64, 1)
+    # the local decision's own: visit stamps per grid entry (the last entry of each part of
+    # part_entries holds its counter; decide needs parts) and the upper bound's values per slot
+    seen = field(ti.i32, cap_g)
     uw = field(ti.f64, cap_s)
     # the refined decision's: each slot's distance from the targets, and per distance the
     # largest change and the largest value
@@ -348,9 +347,17 @@ def heat_funcs(cap_g: int, cap_s: int):
         # than 4 E (64 units here) holds the strictly largest value of the reference.
         hw = h * w
         done = 0
-        # visit stamps: this call's three (the reach search's, each stage's ball), above every
-        # stamp any earlier call of any part left in the entries (one 64-bit counter for all)
-        st = ti.atomic_add(stamps[0], 3) + 3
+        # visit stamps: this call's three (the reach search's, each stage's ball). The part's
+        # counter sits at its last grid entry, which no grid's cells reach (a part serves grids
+        # of every size, so a counter at a grid-dependent entry could land on another grid's
+        # cell stamps); stamps rise until the counter is reset with the whole part
+        ci = mb + ti.static(part_entries - 1)
+        st = seen[ci] + 3
+        if st >= 1 << 30:
+            for x in range(ti.static(part_entries)):
+                seen[mb + x] = 0
+            st = 3
+        seen[ci] = st
         st_r = st - 2
         # reach: an unknown cell connected to the agent's cell through open cells (the
         # agent's cell is the start whatever it holds)
@@ -842,6 +849,7 @@ def heat_funcs(cap_g: int, cap_s: int):
         found = 0
         full = 1
         if ti.static(decide):
+            ti.static_assert(part_entries > 0, "decide needs the scratch in parts (heat_pool)")
             # first the decision on a ball around the targets (_local); the whole
             # computation only where that leaves it open
             done, found = _local(mb, sb, known, kb, blocked, bb, thr, region, rb, hr, hc,
@@ -869,7 +877,7 @@ def heat_pool(n_parts: int):
     got = _POOLS.get(n_parts)
     if got is None:
         ti = ensure_init()
-        heat_one, _ = heat_funcs(n_parts * HEAT_SLOT, n_parts * HEAT_SLOT)
+        heat_one, _ = heat_funcs(n_parts * HEAT_SLOT, n_parts * HEAT_SLOT, HEAT_SLOT)
         busy = ti.field(ti.i32, shape=n_parts)
         got = _POOLS[n_parts] = (heat_one, busy)
     return got
