@@ -34,6 +34,7 @@ from mazex.core.api import (
     first_rowmajor,
 )
 from mazex.core.errors import ExploreError, PluginError
+from mazex.core.maze import outer_ring_is_wall
 from mazex.core.streams import World
 from mazex.kernels import group_merge, plan, sense
 from mazex.kernels.frame import AgentSteps, GoalUpdate, Reassign, SetRanks, WholeRun
@@ -118,9 +119,7 @@ class Engine:
         starts = np.ascontiguousarray(starts, dtype=np.int32)
         self.B, self.H, self.W = truth.shape
         self.A = starts.shape[1]
-        if not (truth[:, [0, -1], :].all() and truth[:, :, [0, -1]].all()):
-            # every map keeps this ring as walls, and the kernels' searches rely on it (they
-            # step to neighbours without bounds checks)
+        if not outer_ring_is_wall(truth):
             raise ExploreError("a maze's outer ring of cells must be all wall (1)")
         self.selector, self.partitioner, self.comm = selector, partitioner, comm
         self.faults = faults

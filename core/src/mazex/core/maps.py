@@ -45,6 +45,7 @@ import numpy as np
 
 from mazex.core.errors import ExploreError
 from mazex.core.limits import MAP_BYTES_MAX, MAP_CELLS_MAX, MAP_SIDE_MAX
+from mazex.core.maze import outer_ring_is_wall
 
 FREE, WALL = 0, 1
 
@@ -292,10 +293,6 @@ def _read_ros(path: Path) -> tuple[np.ndarray, dict]:
 _READERS = {"movingai": _read_movingai, "ros": _read_ros, "text": _read_plain, "image": _read_bw_image}
 
 
-def _walled(grid: np.ndarray) -> bool:
-    return bool(grid[0].all() and grid[-1].all() and grid[:, 0].all() and grid[:, -1].all())
-
-
 def load_map(path: str | Path) -> MapSpec:
     """Read a map file (format by suffix) into the grid as run.
 
@@ -314,7 +311,7 @@ def load_map(path: str | Path) -> MapSpec:
         if p.stat().st_size > MAP_BYTES_MAX:
             raise _Bad(f"is {p.stat().st_size:,} bytes, larger than the limit ({MAP_BYTES_MAX:,})")
         grid, extra = _READERS[fmt](p)
-        padded = not _walled(grid)
+        padded = not outer_ring_is_wall(grid)
         if padded:
             grid = np.pad(grid, 1, constant_values=WALL)
         if not (grid == FREE).any():
@@ -353,7 +350,7 @@ def save_map(grid: np.ndarray, path: str | Path, resolution: float = 1.0) -> lis
     p = Path(path)
     fmt = writer_format(p)
     g = np.asarray(grid)
-    if g.ndim != 2 or not np.isin(g, (FREE, WALL)).all() or not _walled(g):
+    if g.ndim != 2 or not np.isin(g, (FREE, WALL)).all() or not outer_ring_is_wall(g):
         raise ExploreError("a map to write must be a 2-D grid of 0 and 1 with a walled outer ring")
     try:
         if fmt == "movingai":
@@ -491,7 +488,7 @@ def map_factory(grid, agents: int, starts=None, *, name: str | None = None):
     label = f"map {name}" if name else "the map"
     if grid.ndim != 2 or min(grid.shape) < 3:
         raise ExploreError(f"{label}: the grid must be 2-D and at least 3x3")
-    if not _walled(grid):
+    if not outer_ring_is_wall(grid):
         raise ExploreError(f"{label}: the grid's border ring must be walls")
     if agents < 1:
         raise ExploreError(f"agents must be at least 1, got {agents}")

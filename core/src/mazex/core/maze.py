@@ -31,6 +31,14 @@ class MazeOptions:
     untrap: bool = True
 
 
+def outer_ring_is_wall(grid: np.ndarray) -> bool:
+    """Whether every cell of the outer ring of ``grid`` (its last two axes; any leading axes are
+    a batch) is non-zero (a wall). Every map keeps that ring as walls, and the kernels' searches
+    rely on it: they step to neighbours without bounds checks."""
+    return bool(grid[..., 0, :].all() and grid[..., -1, :].all()
+                and grid[..., :, 0].all() and grid[..., :, -1].all())
+
+
 def grid_shape(size: int) -> tuple[int, int]:
     """Rows and columns of the grid for ``size`` (``2*(size//2)+1`` each)."""
     n = 2 * (size // 2) + 1
@@ -152,7 +160,7 @@ def check_grid(grid, ctx, name: str) -> np.ndarray:
         raise PluginError(f"{what} returned a grid of {g.dtype}, expected integers 0 (free) and 1 (wall)")
     if g.size and not (g.min() >= FREE and g.max() <= WALL):
         raise PluginError(f"{what} returned cells other than 0 (free) and 1 (wall)")
-    if not (g[0].all() and g[-1].all() and g[:, 0].all() and g[:, -1].all()):
+    if not outer_ring_is_wall(g):
         raise PluginError(f"{what} returned a grid whose outer ring is not all wall")
     if not (g == FREE).any():
         raise PluginError(f"{what} returned a grid without a free cell")
