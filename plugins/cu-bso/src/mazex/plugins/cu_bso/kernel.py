@@ -111,6 +111,12 @@ class CuBsoKernel(SelectorKernel):
             c.p32[tb] = tail
 
         @ti.func
+        def candidate(c: ti.template(), ks, x):
+            # a cell the slot may take: unknown on the pass's map and in the slot's region (the
+            # selector ignores the target area and the distinct-goals rule)
+            return c.known[ks + x] == -1 and c.region[ks + x] != 0
+
+        @ti.func
         def closer_count(c: ti.template(), n, slot, x, own):
             # P of cell x: the other members whose BFS found x at fewer steps than own (each
             # grown to depth own - 1 at least by the caller)
@@ -152,7 +158,7 @@ class CuBsoKernel(SelectorKernel):
                 tail = c.p32[tb]
                 while hi < tail and c.p32[db + c.p32[qb + hi]] == level:
                     x = c.p32[qb + hi]
-                    if c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                    if candidate(c, ks, x):
                         has_cand = True
                     hi += 1
                 if hi == lo:
@@ -162,7 +168,7 @@ class CuBsoKernel(SelectorKernel):
                     best_rank = big
                     for q in range(lo, hi):
                         x = c.p32[qb + q]
-                        if c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                        if candidate(c, ks, x):
                             if closer_count(c, n, slot, x, level) == 0:
                                 rk = k.tie_rank(c, n, slot, x)
                                 if rk < best_rank:
@@ -178,7 +184,7 @@ class CuBsoKernel(SelectorKernel):
                 best_rank = big
                 for q in range(c.p32[tb]):
                     x = c.p32[qb + q]
-                    if c.known[ks + x] == -1 and c.region[ks + x] != 0:
+                    if candidate(c, ks, x):
                         own = c.p32[db + x]
                         p = closer_count(c, n, slot, x, own)
                         rk = k.tie_rank(c, n, slot, x)
