@@ -141,12 +141,18 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         return x + ti.static((1, -1, 0, 0)[k]) * wp + ti.static((0, 0, 1, -1)[k])
 
     @ti.func
+    def _target_rc(targets: ti.template(), tb, k, h, w):
+        # target k's (row, col), and whether it lies on the grid
+        r = targets[tb + 2 * k]
+        c = targets[tb + 2 * k + 1]
+        return r, c, r >= 0 and r < h and c >= 0 and c < w
+
+    @ti.func
     def _target(targets: ti.template(), tb, h, w, wp):
         # the padded cell of the target at targets[tb], or -1 when it lies outside the grid
-        r = targets[tb]
-        c = targets[tb + 1]
+        r, c, on = _target_rc(targets, tb, 0, h, w)
         x = -1
-        if r >= 0 and r < h and c >= 0 and c < w:
+        if on:
             x = (r + 1) * wp + c + 1
         return x
 
@@ -181,6 +187,20 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         return (u[nb0[j]] + u[nb1[j]] + u[nb2[j]] + u[nb3[j]] + sv[j]) / dv[j]
 
     @ti.func
+    def _four(u_in: ti.template(), u_out: ti.template(), j):
+        # slots j..j+3 of one Jacobi update: the four values formed before any is stored (see
+        # _sweep), stored, and returned
+        a = _value(u_in, j)
+        b = _value(u_in, j + 1)
+        c = _value(u_in, j + 2)
+        d = _value(u_in, j + 3)
+        u_out[j] = a
+        u_out[j + 1] = b
+        u_out[j + 2] = c
+        u_out[j + 3] = d
+        return a, b, c, d
+
+    @ti.func
     def _sweep(u_in: ti.template(), u_out: ti.template(), lo, hi, track: ti.template()):
         # u_out = one Jacobi update of u_in on slots lo..hi-1; returns the first of them whose
         # value changed (hi if none) and, with track, the largest change (else 0). Four values
@@ -199,18 +219,11 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             m3 = 0.0
             for q in range(n4):
                 j = lo + 4 * q
-                a = _value(u_in, j)
-                b = _value(u_in, j + 1)
-                c = _value(u_in, j + 2)
-                d = _value(u_in, j + 3)
+                a, b, c, d = _four(u_in, u_out, j)
                 da = ti.abs(a - u_in[j])
                 db = ti.abs(b - u_in[j + 1])
                 dc = ti.abs(c - u_in[j + 2])
                 dd = ti.abs(d - u_in[j + 3])
-                u_out[j] = a
-                u_out[j + 1] = b
-                u_out[j + 2] = c
-                u_out[j + 3] = d
                 m0 = ti.select(da > m0, da, m0)
                 m1 = ti.select(db > m1, db, m1)
                 m2 = ti.select(dc > m2, dc, m2)
@@ -232,14 +245,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         else:
             for q in range(n4):
                 j = lo + 4 * q
-                a = _value(u_in, j)
-                b = _value(u_in, j + 1)
-                c = _value(u_in, j + 2)
-                d = _value(u_in, j + 3)
-                u_out[j] = a
-                u_out[j + 1] = b
-                u_out[j + 2] = c
-                u_out[j + 3] = d
+                a, b, c, d = _four(u_in, u_out, j)
             for j in range(lo + 4 * n4, hi):
                 u_out[j] = _value(u_in, j)
             for j in range(lo, hi):
@@ -249,25 +255,23 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         return first, dmax
 
     @ti.func
-    def _mval(known: ti.template(), kb, blocked: ti.template(), bb, thr, region: ti.template(),
-              rb, r, c, h, w):
-        # the masked map's value at (r, c) of the unpadded grid: 1 off the grid, outside the
-        # region or blocked, else the known value
-        v = 1
-        if r >= 0 and r < h and c >= 0 and c < w:
-            i = r * w + c
-            if region[rb + i] != 0 and blocked[bb + i] <= thr:
-                v = ti.cast(known[kb + i], ti.i32)
-        return v
-
-    @ti.func
     def _mval_in(known: ti.template(), kb, blocked: ti.template(), bb, thr, region: ti.template(),
                  rb, i):
-        # _mval at cell i = r * w + c of the grid (no bounds check: a neighbour of an open cell
-        # is on the grid, the outer ring being walls on every map)
+        # the masked map's value at cell i = r * w + c of the grid: 1 outside the region or
+        # blocked, else the known value (no bounds check: a neighbour of an open cell is on the
+        # grid, the outer ring being walls on every map)
         v = 1
         if region[rb + i] != 0 and blocked[bb + i] <= thr:
             v = ti.cast(known[kb + i], ti.i32)
+        return v
+
+    @ti.func
+    def _mval(known: ti.template(), kb, blocked: ti.template(), bb, thr, region: ti.template(),
+              rb, r, c, h, w):
+        # the masked map's value at (r, c) of the unpadded grid: _mval_in, and 1 off the grid
+        v = 1
+        if r >= 0 and r < h and c >= 0 and c < w:
+            v = _mval_in(known, kb, blocked, bb, thr, region, rb, r * w + c)
         return v
 
     @ti.func
@@ -324,9 +328,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             else:
                 nb3[j] = v
         sv[j] = 0.0
-        if r >= 0 and r < h and c >= 0 and c < w:
-            if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) == -1:
-                sv[j] = s_val
+        if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) == -1:  # (1 off the grid)
+            sv[j] = s_val
         dv[j] = ti.cast(cnt, ti.f64) + alpha
 
     @ti.func
@@ -389,9 +392,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         n_valid = 0
         best = -1
         for k in range(n_targets):
-            r = targets[tb + 2 * k]
-            c = targets[tb + 2 * k + 1]
-            if r >= 0 and r < h and c >= 0 and c < w:
+            r, c, on = _target_rc(targets, tb, k, h, w)
+            if on:
                 n_valid += 1
                 best = k
         if found == 0:
@@ -432,18 +434,16 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                     zero = sb + hw + n_targets
                     n_b = 0
                     for k in range(n_targets):
-                        r = targets[tb + 2 * k]
-                        c = targets[tb + 2 * k + 1]
-                        if r >= 0 and r < h and c >= 0 and c < w:
+                        r, c, on = _target_rc(targets, tb, k, h, w)
+                        if on:
                             x = r * w + c
                             v = _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w)
                             if v <= 0 and seen[mb + x] != st_b:
                                 _ball_join(mb, sb, st_b, n_b, x, r, c, 0, v, s_val)
                                 n_b += 1
                     for k in range(n_targets):
-                        r = targets[tb + 2 * k]
-                        c = targets[tb + 2 * k + 1]
-                        if r >= 0 and r < h and c >= 0 and c < w:
+                        r, c, on = _target_rc(targets, tb, k, h, w)
+                        if on:
                             if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) > 0:
                                 for kk in range(4):
                                     dr, dc = _dir(kk)
@@ -505,9 +505,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                         ub[q] = 0.0
                         uw[q] = u_top
                     for k in range(n_targets):
-                        r = targets[tb + 2 * k]
-                        c = targets[tb + 2 * k + 1]
-                        if r >= 0 and r < h and c >= 0 and c < w:
+                        r, c, on = _target_rc(targets, tb, k, h, w)
+                        if on:
                             _local_row(mb, sb, st_b, sb + hw + k, r, c, zero, bnd, known, kb, blocked, bb,
                                        thr, region, rb, s_val, alpha, h, w)
                     ua[bnd] = 0.0
@@ -520,7 +519,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                         if done != 0:
                             break
                         # l_t (Jacobi, ping-pong) and w_t (in place)
-                        # (one loop: the two are independent, w in place in slot order as before)
+                        # (one loop: the two are independent; w goes in place, in slot order)
                         if t % 2 == 1:
                             for q in range(n_b):
                                 ub[sb + q] = _local_f(ua, sb + q)
@@ -534,9 +533,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                         lo_best = -1.0
                         b = -1
                         for k in range(n_targets):
-                            r = targets[tb + 2 * k]
-                            c = targets[tb + 2 * k + 1]
-                            if r >= 0 and r < h and c >= 0 and c < w:
+                            r, c, on = _target_rc(targets, tb, k, h, w)
+                            if on:
                                 lo = 0.0
                                 if t % 2 == 1:
                                     lo = _local_f(ub, sb + hw + k)
@@ -547,9 +545,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                                     b = k
                         apart = 1
                         for k in range(n_targets):
-                            r = targets[tb + 2 * k]
-                            c = targets[tb + 2 * k + 1]
-                            if k != b and r >= 0 and r < h and c >= 0 and c < w:
+                            r, c, on = _target_rc(targets, tb, k, h, w)
+                            if k != b and on:
                                 if not (lo_best - _local_f(uw, sb + hw + k) > margin):
                                     apart = 0
                         if apart != 0:
