@@ -57,22 +57,42 @@ FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "ke
 class _FrameScratch:
     """The frame's own scratch segments (role ``frame``), beside the forms'.
 
-    ``map_version``: per agent, a count that changes whenever its map's unknown cells do.
-    ``pair_seen``: per ordered pair (a, b), both versions (a's high, b's low 32 bits) just after
-    a last copied b's cells; -1: never. While both are unchanged, every cell a does not know b
-    does not know either, so the exchange skips the copy (it would gain nothing).
+    ``learned`` (``learned_count`` a run's agent): per agent, a log of the words (64 cells
+    each) in which its map came to know cells, in order, since the launch began. A live map's
+    unknown cells only ever shrink, so the log holds at most one entry per cell.
+    ``pair_seen``: per ordered pair (a, b), the length of b's log when a last took b's cells;
+    -1: never. After such a copy a knows every cell b knew, so the next copy only needs the
+    words b has learned in since: an exchange or a merge costs what changed, not the grid.
+    ``pushed``: per agent, the same for its pushes to the central map.
     ``region_fp``: per agent, its region's fingerprint (``set_region``): only regions with equal
     fingerprints are compared cell by cell when tie ranks are shared. ``region_bits``: per agent,
     its region as a bitset (64 cells a word), built at a launch's start and kept by
     ``set_region``: a partitioner's merge reads it instead of rebuilding it every round.
+    ``region_class``: per agent, -1, or a class number that only agents holding the very same
+    region share (a merge gives its members a new one, ``k.new_region_class``; ``set_region``
+    resets it): a merge whose members share one changes nothing and is skipped.
+    ``region_classes``: the numbers given so far.
     ``plan_dist``: the agent steps' path-planning distances, -1 between searches (``plan`` resets
-    what it reached)."""
+    what it reached).
+    ``mark_cells`` (``mark_count`` of them, each flagged in ``mark_listed``): every cell where a
+    live agent's map may hold an agent mark (each mark is written through ``mark``, or copied
+    from a map whose marks are listed). Forgetting an agent's marks visits these cells, not its
+    map's words; once every live agent has forgotten them the list starts again.
+    ``dist_cells`` (``dist_count``): the cells the last search into ``c.dist`` reached; the next
+    one resets just these (-1: unknown, reset the whole grid), so a search costs what it
+    explores. ``taken_cells`` (``taken_count``): the same for the distinct-goals rule's ``taken``."""
 
     @staticmethod
     def scratch(agents, h, w):
-        return {"map_version": (np.int32, agents, 0), "pair_seen": (np.int64, agents * agents, -1),
+        return {"learned": (np.int32, agents * h * w, 0), "learned_count": (np.int32, agents, 0),
+                "pushed": (np.int32, agents, -1), "pair_seen": (np.int64, agents * agents, -1),
                 "region_fp": (np.int64, agents, 0), "plan_dist": (np.int32, h * w, -1),
-                "region_bits": (np.uint64, agents * ((h * w + 63) // 64), 0)}
+                "region_bits": (np.uint64, agents * ((h * w + 63) // 64), 0),
+                "region_class": (np.int32, agents, -1), "region_classes": (np.int32, 1, 0),
+                "mark_cells": (np.int32, h * w, 0), "mark_listed": (np.int8, h * w, 0),
+                "mark_count": (np.int32, 1, 0),
+                "dist_cells": (np.int32, h * w, 0), "dist_count": (np.int32, 1, -1),
+                "taken_cells": (np.int32, 2 * agents + 2, 0), "taken_count": (np.int32, 1, -1)}
 
 
 def _with_frame(forms: dict) -> dict:
@@ -187,19 +207,128 @@ def _core() -> SimpleNamespace:
         return _BASE["core"]
     ti = ensure_init()
     k = primitives.get()
-    bit, low_bit, set_region = k.bit, k.low_bit, k.set_region
+    bit, low_bit, set_region, set_cell = k.bit, k.low_bit, k.set_region, k.set_cell
 
-    # ---------------------------------------------------------------- map versions
+    # ---------------------------------------------------------------- what each map learned
     @ti.func
-    def map_changed(c: ti.template(), n, a):
-        # agent a's map's unknown cells changed (or may have): its pairs copy again
-        c.p32[k.seg(c, "frame.map_version", n) + a] += 1
+    def log_word(c: ti.template(), n, a, q):
+        # agent a's map came to know cells in word q (its bitsets' q-th word)
+        count = k.seg(c, "frame.learned_count", n) + a
+        m = c.p32[count]
+        at = k.seg(c, "frame.learned", n) + a * c.hw
+        if m < c.hw:  # each entry learns a cell, and a live map never forgets one
+            c.p32[at + m] = q
+            c.p32[count] = m + 1
 
     @ti.func
-    def versions(c: ti.template(), n, a, b):
-        # the versions of a's and b's maps, packed (a's in the high half)
-        vb = k.seg(c, "frame.map_version", n)
-        return (ti.cast(c.p32[vb + a], ti.i64) << 32) | ti.cast(c.p32[vb + b], ti.i64)
+    def learn(c: ti.template(), n, a, x, v):
+        # agent a's map takes value v (not -1) at cell x, logging the word if x was unknown
+        ua = (n * c.n_agents + a) * ((c.hw + 63) >> 6)
+        if c.unk[ua + (x >> 6)] & bit(x) != 0:
+            log_word(c, n, a, x >> 6)
+        set_cell(c.known, c.unk, c.twos, (n * c.n_agents + a) * c.hw, ua, x, v)
+
+    @ti.func
+    def reset_logs(c: ti.template(), n):
+        # a launch's start: no pair has copied, no agent pushed, nothing is logged
+        for a in range(c.n_agents):
+            c.p32[k.seg(c, "frame.learned_count", n) + a] = 0
+            c.p32[k.seg(c, "frame.pushed", n) + a] = -1
+        for ab in range(c.n_agents * c.n_agents):
+            c.p64[k.seg(c, "frame.pair_seen", n) + ab] = -1
+
+    @ti.func
+    def take_word(c: ti.template(), n, a, b, q):
+        # a takes b's values in word q's cells that a does not know and b does (agent marks
+        # included); returns the cells it gained
+        nw = (c.hw + 63) >> 6
+        ua = (n * c.n_agents + a) * nw + q
+        ub = (n * c.n_agents + b) * nw + q
+        gain = c.unk[ua] & ~c.unk[ub]
+        gained = 0
+        if gain != 0:
+            log_word(c, n, a, q)
+            c.unk[ua] ^= gain
+            c.twos[ua] |= gain & c.twos[ub]
+            gained = ti.cast(ti.math.popcnt(gain), ti.i32)
+            ka = (n * c.n_agents + a) * c.hw + q * 64
+            kb = (n * c.n_agents + b) * c.hw + q * 64
+            while gain != 0:
+                low, j = low_bit(gain)
+                gain ^= low
+                c.known[ka + j] = c.known[kb + j]
+        return gained
+
+    @ti.func
+    def catch_up(c: ti.template(), n, a, b):
+        # a takes b's values in every cell a does not know and b does (agent marks included):
+        # only the words b has learned in since a last did (every word the first time);
+        # returns the cells a gained
+        seen = k.seg(c, "frame.pair_seen", n) + a * c.n_agents + b
+        upto = c.p32[k.seg(c, "frame.learned_count", n) + b]
+        gained = 0
+        if c.p64[seen] < 0:
+            for q in range((c.hw + 63) >> 6):
+                gained += take_word(c, n, a, b, q)
+        else:
+            lb = k.seg(c, "frame.learned", n) + b * c.hw
+            for t in range(ti.cast(c.p64[seen], ti.i32), upto):
+                gained += take_word(c, n, a, b, c.p32[lb + t])
+        c.p64[seen] = upto
+        return gained
+
+    # ---------------------------------------------------------------- agent marks
+    @ti.func
+    def list_mark(c: ti.template(), n, x):
+        # cell x may hold an agent mark in some live agent's map
+        flags = k.seg(c, "frame.mark_listed", n)
+        if c.p8[flags + x] == 0:
+            c.p8[flags + x] = ti.cast(1, ti.i8)
+            count = k.seg(c, "frame.mark_count", n)
+            c.p32[k.seg(c, "frame.mark_cells", n) + c.p32[count]] = x
+            c.p32[count] += 1
+
+    @ti.func
+    def unlist_marks(c: ti.template(), n):
+        # the list starts again: no live agent's map holds a mark
+        count = k.seg(c, "frame.mark_count", n)
+        cells = k.seg(c, "frame.mark_cells", n)
+        flags = k.seg(c, "frame.mark_listed", n)
+        for t in range(c.p32[count]):
+            c.p8[flags + c.p32[cells + t]] = ti.cast(0, ti.i8)
+        c.p32[count] = 0
+
+    @ti.func
+    def mark(c: ti.template(), n, a, x):
+        # agent a's map marks an agent at cell x
+        learn(c, n, a, x, 2)
+        list_mark(c, n, x)
+
+    @ti.func
+    def marks_of(c: ti.template(), n, a, b):
+        # agent a's map, which knows every cell b's does, takes b's agent marks
+        nw = (c.hw + 63) >> 6
+        ub = (n * c.n_agents + b) * nw
+        count = c.p32[k.seg(c, "frame.mark_count", n)]
+        cells = k.seg(c, "frame.mark_cells", n)
+        for t in range(count):
+            x = c.p32[cells + t]
+            if c.twos[ub + (x >> 6)] & bit(x) != 0:
+                learn(c, n, a, x, 2)
+
+    @ti.func
+    def forget_marks(c: ti.template(), n, ka, ua):
+        # the agent marks of the map at known[ka:] (bitsets at ua) become free cells: they are
+        # all at listed cells
+        count = c.p32[k.seg(c, "frame.mark_count", n)]
+        cells = k.seg(c, "frame.mark_cells", n)
+        for t in range(count):
+            x = c.p32[cells + t]
+            q = ua + (x >> 6)
+            b = bit(x)
+            if c.twos[q] & b != 0:
+                c.twos[q] ^= b
+                c.known[ka + x] = ti.cast(0, ti.i8)
 
     # ---------------------------------------------------------------- bitsets of the maps
     @ti.func
@@ -210,8 +339,11 @@ def _core() -> SimpleNamespace:
         nb = n * c.n_agents * hw
         ub = n * c.n_agents * nw
         cb = n * nw
+        unlist_marks(c, n)
+        reset_logs(c, n)
+        c.p32[k.seg(c, "frame.dist_count", n)] = -1  # the arrays may have changed since
+        c.p32[k.seg(c, "frame.taken_count", n)] = -1
         for a in range(c.n_agents):
-            map_changed(c, n, a)
             for q in range(nw):
                 c.unk[ub + a * nw + q] = ti.u64(0)
                 c.twos[ub + a * nw + q] = ti.u64(0)
@@ -221,6 +353,7 @@ def _core() -> SimpleNamespace:
                     c.unk[ub + a * nw + (x >> 6)] |= bit(x)
                 elif v == 2:
                     c.twos[ub + a * nw + (x >> 6)] |= bit(x)
+                    list_mark(c, n, x)
         for q in range(nw):
             c.cunk[cb + q] = ti.u64(0)
         for x in range(hw):
@@ -234,6 +367,7 @@ def _core() -> SimpleNamespace:
         nw = (c.hw + 63) >> 6
         rb = k.seg(c, "frame.region_bits", n)
         for a in range(c.n_agents):
+            c.p32[k.seg(c, "frame.region_class", n) + a] = -1
             fp = ti.cast(0, ti.i64)
             for q in range(nw):
                 c.pu64[rb + a * nw + q] = ti.u64(0)
@@ -253,34 +387,6 @@ def _core() -> SimpleNamespace:
         for x in range(hw):
             if c.target[n * hw + x] != 0:
                 c.tbits[n * nw + (x >> 6)] |= bit(x)
-
-    @ti.func
-    def copy_unknown(c: ti.template(), into, src, ui, us, nw):
-        # the map at known[into:] takes the map at known[src:]'s values in its unknown cells
-        # (bitsets at ui, us), agent marks included; returns the cells it gained
-        gained = 0
-        for q in range(nw):
-            gain = c.unk[ui + q] & ~c.unk[us + q]
-            if gain != 0:
-                c.unk[ui + q] ^= gain
-                c.twos[ui + q] |= gain & c.twos[us + q]
-                gained += ti.cast(ti.math.popcnt(gain), ti.i32)
-                while gain != 0:
-                    low, j = low_bit(gain)
-                    gain ^= low
-                    c.known[into + q * 64 + j] = c.known[src + q * 64 + j]
-        return gained
-
-    @ti.func
-    def forget_marks(c: ti.template(), ka, ua, nw):
-        # the agent marks of the map at known[ka:] become free cells
-        for q in range(nw):
-            t = c.twos[ua + q]
-            c.twos[ua + q] = ti.u64(0)
-            while t != 0:
-                low, j = low_bit(t)
-                t ^= low
-                c.known[ka + q * 64 + j] = ti.cast(0, ti.i8)
 
     # ---------------------------------------------------------------- regions
     def with_bitsets(c) -> bool:
@@ -316,6 +422,38 @@ def _core() -> SimpleNamespace:
         return done
 
     @ti.func
+    def region_labels(c: ti.template(), n):
+        # each cell's label: the lowest agent whose region holds it, else its owner
+        hw = c.hw
+        n_agents = c.n_agents
+        db = n * hw
+        nb = n * n_agents * hw
+        if ti.static(hasattr(c, "seg_at")):
+            # on the region bitsets: each agent labels the cells no lower agent's region holds
+            nw = (hw + 63) >> 6
+            rb = k.seg(c, "frame.region_bits", n)
+            for q in range(nw):
+                covered = ti.u64(0)
+                for a in range(n_agents):
+                    word = c.pu64[rb + a * nw + q]
+                    fresh = word & ~covered
+                    covered |= word
+                    while fresh != 0:
+                        low, j = low_bit(fresh)
+                        fresh ^= low
+                        c.labels[db + q * 64 + j] = a
+                for j in range(ti.min(64, hw - q * 64)):
+                    if covered & bit(j) == 0:
+                        c.labels[db + q * 64 + j] = ti.cast(c.owner[db + q * 64 + j], ti.i32)
+        else:
+            for x in range(hw):
+                lab = ti.cast(c.owner[db + x], ti.i32)
+                for a in range(n_agents):
+                    if c.region[nb + (n_agents - 1 - a) * hw + x] != 0:
+                        lab = n_agents - 1 - a  # the lowest index wins
+                c.labels[db + x] = lab
+
+    @ti.func
     def reassign_run(c: ti.template(), n):
         hw = c.hw
         n_agents = c.n_agents
@@ -335,21 +473,15 @@ def _core() -> SimpleNamespace:
                         empty = 0  # a failed agent takes no region
                 if empty != 0:
                     if have_labels == 0:
-                        for x in range(hw):
-                            lab = ti.cast(c.owner[db + x], ti.i32)
-                            for a in range(n_agents):
-                                if c.region[nb + (n_agents - 1 - a) * hw + x] != 0:
-                                    lab = n_agents - 1 - a  # the lowest index wins
-                            c.labels[db + x] = lab
+                        region_labels(c, n)
                         have_labels = 1
                     # BFS on the planning map up to the first level holding a cell unknown
                     # centrally and in the target area (the candidates: -1 on the central map,
                     # "region" and target the target area, nothing taken)
                     src = c.pos[(n * n_agents + i) * 2] * w + c.pos[(n * n_agents + i) * 2 + 1]
-                    dmin, max_len, tail = k.bfs_cand(
-                        c.known, ka, c.dist, db, c.queue, qb, ti.raw_div(src, w),
-                        src - ti.raw_div(src, w) * w, c.h, w, c.central, db, c.target, db, c.target,
-                        c.target, db, 0, 1, True, True)
+                    dmin, max_len, tail = k.dist_search(
+                        c, n, ti.raw_div(src, w), src - ti.raw_div(src, w) * w, ka, 0, 1,
+                        c.central, db, c.target, db, c.target, c.target, db, True)
                     best = hw
                     for q in range(tail):
                         x = c.queue[qb + q]
@@ -438,10 +570,9 @@ def _core() -> SimpleNamespace:
             c.active[n] = ti.cast(0, ti.i8)
 
     _BASE["core"] = got = SimpleNamespace(
-        map_changed=map_changed, versions=versions,
+        log_word=log_word, learn=learn, marks_of=marks_of, take_word=take_word, catch_up=catch_up,
         bits_run=bits_run, tbits_run=tbits_run, region_bits_run=region_bits_run,
-        copy_unknown=copy_unknown,
-        forget_marks=forget_marks, reassign_run=reassign_run, ranks_update=ranks_update,
+        forget_marks=forget_marks, mark=mark, unlist_marks=unlist_marks, reassign_run=reassign_run, ranks_update=ranks_update,
         close_round=close_round)
     return got
 
@@ -468,9 +599,10 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     big = k.big
     low_bit, set_cell = k.low_bit, k.set_cell
     core = _core()
-    bits_run, tbits_run, copy_unknown = core.bits_run, core.tbits_run, core.copy_unknown
-    map_changed, versions, region_bits_run = core.map_changed, core.versions, core.region_bits_run
+    bits_run, tbits_run, region_bits_run = core.bits_run, core.tbits_run, core.region_bits_run
+    learn, catch_up, marks_of = core.learn, core.catch_up, core.marks_of
     forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
+    mark, unlist_marks = core.mark, core.unlist_marks
     close_round = core.close_round
     int_at, float_at, seg_at = layout.int_at, layout.float_at, layout.seg_at
 
@@ -503,6 +635,28 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
         choose = sel.choose
         has_begin_update = bool(sel.has_begin_update)
         begin_update = sel.begin_update if has_begin_update else None
+
+        @ti.func
+        def take(c: ti.template(), n, x):
+            # the distinct-goals rule: cell x is taken in this pass
+            if c.taken[n * c.hw + x] == 0:
+                c.taken[n * c.hw + x] = ti.cast(1, ti.i8)
+                count = k.seg(c, "frame.taken_count", n)
+                c.p32[k.seg(c, "frame.taken_cells", n) + c.p32[count]] = x
+                c.p32[count] += 1
+
+        @ti.func
+        def untake_all(c: ti.template(), n):
+            # no cell is taken: the cells take() marked, or the whole grid at a launch's start
+            count = k.seg(c, "frame.taken_count", n)
+            if c.p32[count] < 0:
+                for x in range(c.hw):
+                    c.taken[n * c.hw + x] = ti.cast(0, ti.i8)
+            else:
+                cells = k.seg(c, "frame.taken_cells", n)
+                for t in range(c.p32[count]):
+                    c.taken[n * c.hw + c.p32[cells + t]] = ti.cast(0, ti.i8)
+            c.p32[count] = 0
 
         @ti.func
         def goal_run(c: ti.template(), n, start_quirk, always):
@@ -538,36 +692,23 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     group_size += 1  # the multiplicities sum: the agent counts twice
                     # -- merge the group's maps into i's (members in index order fill i's
                     # unknown cells), agent marks of members only, then copy i's map to the
-                    # members. On the bitsets: a known cell holds the truth or an agent mark
-                    # (2 on a free cell), so two maps differ only where one is unknown or where
-                    # their marks differ.
+                    # members. A known cell holds the truth or an agent mark (2 on a free
+                    # cell), so once i knows every cell a member knows, the member's map
+                    # becomes i's by taking i's cells it does not know and i's marks.
                     ka = nb + i * hw
                     ua = (mb + i) * nw
                     for a in range(n_agents):
                         if a != i and c.memb[mb + a] != 0:
-                            if copy_unknown(c, ka, nb + a * hw, ua, (mb + a) * nw, nw) > 0:
-                                map_changed(c, n, i)
-                    forget_marks(c, ka, ua, nw)
+                            catch_up(c, n, i, a)
+                    forget_marks(c, n, ka, ua)
                     for a in range(n_agents):
                         if c.memb[mb + a] != 0:
-                            set_cell(c.known, c.unk, c.twos, ka, ua,
-                                     c.pos[(mb + a) * 2] * w + c.pos[(mb + a) * 2 + 1], 2)
+                            mark(c, n, i, c.pos[(mb + a) * 2] * w + c.pos[(mb + a) * 2 + 1])
                     for a in range(n_agents):
                         if a != i and c.memb[mb + a] != 0:
-                            kb = nb + a * hw
-                            ub2 = (mb + a) * nw
-                            unknown_changed = ti.u64(0)
-                            for q in range(nw):
-                                unknown_changed |= c.unk[ub2 + q] ^ c.unk[ua + q]
-                                diff = (c.unk[ub2 + q] & ~c.unk[ua + q]) | (c.twos[ub2 + q] ^ c.twos[ua + q])
-                                c.unk[ub2 + q] = c.unk[ua + q]
-                                c.twos[ub2 + q] = c.twos[ua + q]
-                                while diff != 0:
-                                    low, j = low_bit(diff)
-                                    diff ^= low
-                                    c.known[kb + q * 64 + j] = c.known[ka + q * 64 + j]
-                            if unknown_changed != 0:
-                                map_changed(c, n, a)
+                            catch_up(c, n, a, i)
+                            forget_marks(c, n, nb + a * hw, (mb + a) * nw)
+                            marks_of(c, n, a, i)
                     # -- the distinct-goals rule: goals held in the group are taken
                     use = 0
                     if c.distinct != 0:
@@ -576,12 +717,11 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                             unknown_count += ti.cast(ti.math.popcnt(c.unk[ua + q] & c.tbits[n * nw + q]), ti.i32)
                         if unknown_count >= group_size:
                             use = 1
-                        for x in range(hw):
-                            c.taken[db + x] = ti.cast(0, ti.i8)
+                        untake_all(c, n)
                         if use != 0:
                             for a in range(n_agents):
                                 if c.memb[mb + a] != 0 and (start_quirk == 0 or c.served[mb + a] != 0):
-                                    c.taken[db + c.goal[(mb + a) * 2] * w + c.goal[(mb + a) * 2 + 1]] = ti.cast(1, ti.i8)
+                                    take(c, n, c.goal[(mb + a) * 2] * w + c.goal[(mb + a) * 2 + 1])
                     if always == 0:
                         for a in range(n_agents):
                             g = c.goal[(mb + a) * 2] * w + c.goal[(mb + a) * 2 + 1]
@@ -621,7 +761,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                                 else:
                                     c.goal_known[mb + slot] = ti.cast(c.known[nb + slot * hw + g] != -1, ti.i32)
                             if c.distinct != 0 and use != 0:
-                                c.taken[db + g] = ti.cast(1, ti.i8)
+                                take(c, n, g)
                     c.served[mb + i] = 1
 
     # ---------------------------------------------------------------- agent steps
@@ -652,18 +792,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
         @ti.func
         def sense_agent(c: ti.template(), n, i):
             # agent i senses (SPEC 3): own cell free, 8 rays of view_range cells, a wall ends a ray
-            hw = c.hw
             h = c.h
             w = c.w
-            nw = (hw + 63) >> 6
-            ka = (n * c.n_agents + i) * hw
-            ua = (n * c.n_agents + i) * nw
-            db = n * hw
+            db = n * c.hw
             pb = n * c.n_agents * 2
             r0 = c.pos[pb + 2 * i]
             c0 = c.pos[pb + 2 * i + 1]
-            learned = ti.cast(c.known[ka + r0 * w + c0] == -1, ti.i32)
-            set_cell(c.known, c.unk, c.twos, ka, ua, r0 * w + c0, 0)
+            learn(c, n, i, r0 * w + c0, 0)
             for d in range(8):
                 # a runtime loop over the rays (one copy of its body in the kernel)
                 dr, dc = k.ray(d)
@@ -673,12 +808,9 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     if not (0 <= rr < h and 0 <= cc < w):
                         break
                     v = ti.cast(c.truth[db + rr * w + cc], ti.i32)
-                    learned |= ti.cast(c.known[ka + rr * w + cc] == -1, ti.i32)
-                    set_cell(c.known, c.unk, c.twos, ka, ua, rr * w + cc, v)
+                    learn(c, n, i, rr * w + cc, v)
                     if v == 1:
                         break
-            if learned != 0:
-                map_changed(c, n, i)
 
         @ti.func
         def exchange_run(c: ti.template(), n, step):
@@ -695,45 +827,47 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             ub = n * n_agents * nw
             for a in range(n_agents):
                 if talk(c, n, a, a) != 0:  # a failed agent's map changes no more
-                    forget_marks(c, nb + a * hw, ub + a * nw, nw)
-                    set_cell(c.known, c.unk, c.twos, nb + a * hw, ub + a * nw,
-                             c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1], 2)
+                    forget_marks(c, n, nb + a * hw, ub + a * nw)
+            unlist_marks(c, n)  # every live map has forgotten every listed mark
+            for a in range(n_agents):
+                if talk(c, n, a, a) != 0:
+                    mark(c, n, a, c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1])
             bits = ti.cast(0, ti.i64)
             for a in range(n_agents):
-                ar = c.pos[pb + 2 * a]
-                ac = c.pos[pb + 2 * a + 1]
-                kx = nb + a * hw
-                ux = ub + a * nw
+                acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
                 for b in range(n_agents):
                     if a != b and talk(c, n, a, b) != 0:
                         if link(c, n, a, b, step):
-                            # unchanged maps since a last copied b: every cell a does not know,
-                            # b does not know either, and the copy would gain nothing
-                            seen = k.seg(c, "frame.pair_seen", n) + a * n_agents + b
-                            cells = 0
-                            if c.p64[seen] != versions(c, n, a, b):
-                                cells = copy_unknown(c, kx, nb + b * hw, ux, ub + b * nw, nw)
-                                if cells > 0:
-                                    map_changed(c, n, a)
-                            set_cell(c.known, c.unk, c.twos, kx, ux, ar * w + ac, 2)
-                            bcell = c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1]
-                            if c.known[kx + bcell] == -1:
-                                map_changed(c, n, a)
-                            set_cell(c.known, c.unk, c.twos, kx, ux, bcell, 2)
-                            c.p64[seen] = versions(c, n, a, b)
+                            # a takes the cells b learned since a last took b's
+                            cells = catch_up(c, n, a, b)
+                            mark(c, n, a, acell)
+                            mark(c, n, a, c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1])
                             bits += pair_bits(c, n, a, b, cells)
             c.comm_bits[n] += bits
 
         @ti.func
         def push_agent(c: ti.template(), n, i):
-            # the central map takes agent i's known values where it has none (marks as free)
+            # the central map takes agent i's known values where it has none (marks as free):
+            # only in the words i has learned in since its last push (every word the first
+            # time); the central map's unknown cells only shrink while i's map is live
             hw = c.hw
             nw = (hw + 63) >> 6
             ka = (n * c.n_agents + i) * hw
             ua = (n * c.n_agents + i) * nw
             db = n * hw
             cb = n * nw
-            for q in range(nw):
+            pushed = k.seg(c, "frame.pushed", n) + i
+            upto = c.p32[k.seg(c, "frame.learned_count", n) + i]
+            first = 0
+            words = upto - c.p32[pushed]
+            if c.p32[pushed] < 0:
+                first = 1
+                words = nw
+            lb = k.seg(c, "frame.learned", n) + i * hw
+            for t in range(words):
+                q = t
+                if first == 0:
+                    q = c.p32[lb + c.p32[pushed] + t]
                 take = c.cunk[cb + q] & ~c.unk[ua + q]
                 if take != 0:
                     c.cunk[cb + q] ^= take
@@ -744,6 +878,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         if v == 2:
                             v = ti.cast(0, ti.i8)
                         c.central[db + q * 64 + j] = v
+            c.p32[pushed] = upto
 
         @ti.func
         def act_run(c: ti.template(), n, i, nr, nc):
@@ -860,7 +995,6 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                                 v = -1
                             set_cell(c.known, c.unk, c.twos, ka, (mb + a) * nw, x, v)
                             k.set_region(c, n, a, x, 0)
-                        map_changed(c, n, a)
                         if ti.static(goal_mode):
                             c.goal[(mb + a) * 2] = c.pos[(mb + a) * 2]
                             c.goal[(mb + a) * 2 + 1] = c.pos[(mb + a) * 2 + 1]

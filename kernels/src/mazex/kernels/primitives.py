@@ -118,8 +118,9 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
     def set_region(c: ti.template(), n, a, x, v):
         # region cell x of agent a in run n becomes v (0 or 1), keeping the region's bitset
         # and fingerprint (the frame's "frame.region_bits" and "frame.region_fp" segments) in
-        # step: every write of a region in a whole-run kernel goes through here (a frame-only
-        # kernel's context, without scratch, keeps neither)
+        # step, and its class ("frame.region_class": -1, it may differ from every other
+        # region): every write of a region in a whole-run kernel goes through here (a
+        # frame-only kernel's context, without scratch, keeps none of them)
         at = (n * c.n_agents + a) * c.hw + x
         if c.region[at] != v:
             c.region[at] = ti.cast(v, ti.i8)
@@ -127,6 +128,24 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 c.p64[seg(c, "frame.region_fp", n) + a] ^= region_key(x)
                 q = seg(c, "frame.region_bits", n) + a * ((c.hw + 63) >> 6) + (x >> 6)
                 c.pu64[q] ^= bit(x)
+                c.p32[seg(c, "frame.region_class", n) + a] = -1
+
+    @ti.func
+    def new_region_class(c: ti.template(), n):
+        # a region class number (the frame's "region_class") that no region of run n holds yet
+        got = seg(c, "frame.region_classes", n)
+        c.p32[got] += 1
+        return c.p32[got]
+
+    @ti.func
+    def region_class(c: ti.template(), n, a):
+        # agent a's region class: agents with the same one (not -1) hold the same region
+        return c.p32[seg(c, "frame.region_class", n) + a]
+
+    @ti.func
+    def set_region_class(c: ti.template(), n, a, cls):
+        # agent a's region is now that of every agent of class cls (set_region resets it)
+        c.p32[seg(c, "frame.region_class", n) + a] = cls
 
     # ---------------------------------------------------------------- candidates, BFS
     @ti.func
@@ -164,9 +183,17 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         # by then, and every cell nearer is final, so the nearest candidates and the traced-back
         # paths to them are those of the full BFS (no cell beyond that level has been found).
         # Returns (dmin, max_len, tail); the found cells are queue[qb : qb + tail].
-        hw = h * w
-        for x in range(hw):
+        for x in range(h * w):
             dist[db + x] = -1
+        return bfs_from(known, ka, dist, db, queue, qb, sr, sc, w, cand_map, cb, region, rs,
+                        target, taken, tb, use, stop_at_nearest, find, agents_block)
+
+    @ti.func
+    def bfs_from(known: ti.template(), ka, dist: ti.template(), db, queue: ti.template(), qb, sr,
+                 sc, w, cand_map: ti.template(), cb, region: ti.template(), rs,
+                 target: ti.template(), taken: ti.template(), tb, use, stop_at_nearest,
+                 find: ti.template(), agents_block: ti.template()):
+        # bfs_cand on distances that already hold -1 at every cell
         dist[db + sr * w + sc] = 0
         queue[qb] = sr * w + sc
         dmin = big
@@ -200,15 +227,60 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return dmin, max_len, tail
 
     @ti.func
+    def fresh_dist(c: ti.template(), n):
+        # run n's c.dist back to -1 at every cell before a search writes it: at the cells the
+        # last search reached (the frame's "dist_cells"), or the whole grid when they are not
+        # known (a launch's start)
+        db = n * c.hw
+        count = seg(c, "frame.dist_count", n)
+        m = c.p32[count]
+        if m < 0:
+            for x in range(c.hw):
+                c.dist[db + x] = -1
+        else:
+            cells = seg(c, "frame.dist_cells", n)
+            for t in range(m):
+                c.dist[db + c.p32[cells + t]] = -1
+
+    @ti.func
+    def note_dist(c: ti.template(), n, tail):
+        # the search just written into run n's c.dist reached queue[n * (hw + 1):][:tail]: the
+        # next fresh_dist resets those cells only
+        qb = n * (c.hw + 1)
+        cells = seg(c, "frame.dist_cells", n)
+        for t in range(tail):
+            c.p32[cells + t] = c.queue[qb + t]
+        c.p32[seg(c, "frame.dist_count", n)] = tail
+
+    @ti.func
+    def dist_search(c: ti.template(), n, sr, sc, ka, use, stop_at_nearest, cand_map: ti.template(),
+                    cb, region: ti.template(), rs, target: ti.template(), taken: ti.template(), tb,
+                    find: ti.template()):
+        # bfs_cand into run n's c.dist and c.queue (agent marks block), resetting only what
+        # the last such search reached
+        dmin, max_len, tail = big, 0, 0
+        if ti.static(hasattr(c, "seg_at")):
+            fresh_dist(c, n)
+            dmin, max_len, tail = bfs_from(c.known, ka, c.dist, n * c.hw, c.queue, n * (c.hw + 1),
+                                           sr, sc, c.w, cand_map, cb, region, rs, target, taken,
+                                           tb, use, stop_at_nearest, find, True)
+            note_dist(c, n, tail)
+        else:
+            dmin, max_len, tail = bfs_cand(c.known, ka, c.dist, n * c.hw, c.queue, n * (c.hw + 1),
+                                           sr, sc, c.h, c.w, cand_map, cb, region, rs, target,
+                                           taken, tb, use, stop_at_nearest, find, True)
+        return dmin, max_len, tail
+
+    @ti.func
     def slot_bfs(c: ti.template(), n, slot, use, stop_at_nearest):
         # the BFS of a goal choice: from member slot's cell on its (merged) planning map, noting
-        # its candidates; returns (dmin, max_len, tail) as bfs_cand
+        # its candidates; returns (dmin, max_len, tail) as bfs_cand. It writes c.dist and
+        # c.queue; a form that writes c.dist itself goes through fresh_dist and note_dist too
         hw = c.hw
         ks = (n * c.n_agents + slot) * hw
         p = (n * c.n_agents + slot) * 2
-        return bfs_cand(c.known, ks, c.dist, n * hw, c.queue, n * (hw + 1), c.pos[p], c.pos[p + 1],
-                        c.h, c.w, c.known, ks, c.region, ks, c.target, c.taken, n * hw, use,
-                        stop_at_nearest, True, True)
+        return dist_search(c, n, c.pos[p], c.pos[p + 1], ks, use, stop_at_nearest, c.known, ks,
+                           c.region, ks, c.target, c.taken, n * hw, True)
 
     @ti.func
     def member_bfs(c: ti.template(), n, slot, a, dist: ti.template(), db, queue: ti.template(), qb):
@@ -499,8 +571,10 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
 
     return SimpleNamespace(
         ti=ti, big=big, step=step, neighbour=neighbour, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
-        region_key=region_key, set_region=set_region,
-        is_cand=is_cand, bfs_cand=bfs_cand, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
+        region_key=region_key, set_region=set_region, new_region_class=new_region_class,
+        region_class=region_class, set_region_class=set_region_class,
+        is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
+        note_dist=note_dist, dist_search=dist_search, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
         nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,

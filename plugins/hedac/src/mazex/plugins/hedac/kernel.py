@@ -85,8 +85,7 @@ class HedacKernel(MoveKernel):
             # BFS on the own map (unknown and free cells pass), stopped once the kept goal is
             # found, or before the nearest candidates' level is expanded: the distances of every
             # cell up to that level are then final, which is all the trace-back reads
-            for x in range(hw):
-                c.dist[db + x] = -1
+            k.fresh_dist(c, n)
             s0 = sr * w + sc
             c.dist[db + s0] = 0
             c.queue[qb] = s0
@@ -118,6 +117,7 @@ class HedacKernel(MoveKernel):
                             tail += 1
                             if keep == 0 and v == -1 and c.region[ka + j] != 0:
                                 dmin = ti.min(dmin, d1)
+            k.note_dist(c, n, tail)
             if keep == 0:
                 gr = sr
                 gc = sc
