@@ -11,6 +11,7 @@ worker per core).
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import signal
@@ -25,6 +26,7 @@ from mazex.core.experiment import ExperimentConfig, load_kernels, run_batch
 from mazex.core.limits import WORKERS_MAX, check_range
 from mazex.core.plugins import Registry
 from mazex.core.study.timeouts import RunTimeout, load_limit, time_limit, timeout_text
+from mazex.kernels.runtime import quick_exit
 
 
 class SweepError(PluginError):
@@ -153,6 +155,9 @@ def _watch_parent(parent: int) -> None:
 
 def _worker_init(parent: int) -> None:
     os.environ["MAZEX_THREADS"] = "1"
+    # Taichi writes the kernels it compiled to its disk cache only when it is stopped; a
+    # worker's interpreter exits without stopping it, so every later sweep compiled them again
+    atexit.register(quick_exit)
     # Ctrl-C reaches the whole process group: the sweep's process decides what happens (it stops
     # the workers), so a worker never dies half-way through a chunk on its own
     signal.signal(signal.SIGINT, signal.SIG_IGN)
