@@ -74,13 +74,14 @@ def targets(only: set[int] | None) -> None:
         what = f"{i}. {sel:6s} {maze}{params or ''} {size}x{size}, {agents} agents"
         t = time.perf_counter()
         got = one_run(sel, maze, params, size, agents, limit=limit)
-        if got is None or got["wall"] > limit:
-            spent = time.perf_counter() - t if got is None else got["wall"]
+        if got is None:
+            spent = time.perf_counter() - t
             print(f"  {what}: > {spent:.0f} s (stopped), target {limit:.0f} s: NOT met", flush=True)
         else:
+            verdict = "met" if got["wall"] <= limit else "NOT met"
             print(f"  {what}: {got['wall']:.1f} s ({got['rounds']} rounds, "
                   f"{1000 * got['cpu'] / got['rounds']:.1f} ms a round, {got['rss_mb']:.0f} MB), "
-                  f"target {limit:.0f} s: met", flush=True)
+                  f"target {limit:.0f} s: {verdict}", flush=True)
 
 
 def fit(selector: str) -> None:
