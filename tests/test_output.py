@@ -271,3 +271,44 @@ def test_ctrl_c_in_a_run_is_one_line_and_exit_130(monkeypatch):
     monkeypatch.setattr(cli, "run_batch", interrupted)
     r = invoke("run", "--size", "9", "--selector", "nf")
     assert r.exit_code == 130 and r.stderr.strip().splitlines()[-1] == "error: interrupted"
+
+
+def test_quiet_silences_the_compile_note(monkeypatch):
+    # the note comes from a timer below the CLI, when a first launch takes over three seconds
+    # (compiling, or a loaded machine); --quiet must silence it in this process and its workers
+    from mazex.cli.app import set_output
+    from mazex.kernels import frame
+
+    started = []
+
+    class Timer:
+        def __init__(self, *args, **kwargs):
+            self.daemon = False
+
+        def start(self):
+            started.append(True)
+
+        def cancel(self):
+            pass
+
+    launched = []
+
+    class Launcher:
+        fast = None  # not one of the small kernels' Python twins
+
+        def __call__(self, *args):
+            launched.append(args)
+
+    monkeypatch.setattr(frame.threading, "Timer", Timer)
+    monkeypatch.delenv("MAZEX_QUIET", raising=False)
+    try:
+        set_output(quiet=True)
+        assert os.environ["MAZEX_QUIET"] == "1"
+        frame._first_launch(Launcher(), (1,), "whole-run", {})
+        assert launched == [(1,)] and started == []
+        set_output()
+        assert "MAZEX_QUIET" not in os.environ
+        frame._first_launch(Launcher(), (2,), "whole-run", {})
+        assert launched == [(1,), (2,)] and started == [True]
+    finally:
+        set_output()

@@ -75,8 +75,11 @@ def set_output(quiet: bool = False, verbose: bool = False) -> None:
     Taichi's banner, in worker processes too (``MAZEX_VERBOSE=1`` is inherited)."""
     if quiet and verbose:
         raise ExploreError("--quiet and --verbose exclude each other")
+    # the kernels' compile note comes from below the CLI, in worker processes too
+    os.environ.pop("MAZEX_QUIET", None)
     if quiet:
         OUTPUT["level"] = 0
+        os.environ["MAZEX_QUIET"] = "1"
     elif verbose:
         OUTPUT["level"] = 2
         os.environ["MAZEX_VERBOSE"] = "1"

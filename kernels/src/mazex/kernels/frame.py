@@ -1372,7 +1372,7 @@ def set_table_size(cells: int) -> int:
 def _first_launch(launcher, args, what: str, forms: dict) -> None:
     """Launch ``launcher`` for the first time in this process; if it is still busy after three
     seconds (loading from Taichi's cache takes about one; compiling takes tens), say on stderr
-    that it is compiling."""
+    that it is compiling, unless ``MAZEX_QUIET=1`` (``explore --quiet``)."""
     if launcher.fast is not None:
         launcher(*args)
         return
@@ -1381,7 +1381,8 @@ def _first_launch(launcher, args, what: str, forms: dict) -> None:
         f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
         file=sys.stderr, flush=True))
     timer.daemon = True
-    timer.start()
+    if os.environ.get("MAZEX_QUIET") != "1":
+        timer.start()
     try:
         launcher(*args)
     except Exception as exc:  # Taichi's errors name the failing line last
