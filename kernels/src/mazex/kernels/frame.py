@@ -78,6 +78,12 @@ class _FrameScratch:
     live agent's map may hold an agent mark (each mark is written through ``mark``, or copied
     from a map whose marks are listed). Forgetting an agent's marks visits these cells, not its
     map's words; once every live agent has forgotten them the list starts again.
+    ``own_marks`` (``own_mark_count`` a map): per map, the cells where it set an agent mark
+    since it last forgot its marks (a cell may be there twice, or no longer marked); a count of
+    -1 says the list is not complete (a launch's start, or more than ``own_mark_cap`` entries),
+    and the map's marks are then looked for at every listed cell. A map holds a few marks (its
+    agent's cell and those of the agents in range), so forgetting them or copying them costs
+    that many cells, not one per agent.
     ``dist_cells`` (``dist_count``): the cells the last search into ``c.dist`` reached; the next
     one resets just these (-1: unknown, reset the whole grid), so a search costs what it
     explores. ``taken_cells`` (``taken_count``): the same for the distinct-goals rule's ``taken``."""
@@ -91,8 +97,16 @@ class _FrameScratch:
                 "region_class": (np.int32, agents, -1), "region_classes": (np.int32, 1, 0),
                 "mark_cells": (np.int32, h * w, 0), "mark_listed": (np.int8, h * w, 0),
                 "mark_count": (np.int32, 1, 0),
+                "own_marks": (np.int32, agents * own_mark_cap(agents), 0),
+                "own_mark_count": (np.int32, agents, -1),
                 "dist_cells": (np.int32, h * w, 0), "dist_count": (np.int32, 1, -1),
                 "taken_cells": (np.int32, 2 * agents + 2, 0), "taken_count": (np.int32, 1, -1)}
+
+
+def own_mark_cap(agents: int) -> int:
+    """The entries of one map's ``own_marks`` list: between two forgettings a map marks at
+    most one cell per agent, and a cell twice only when a sensed cell overwrote its mark."""
+    return 2 * agents + 8
 
 
 def _with_frame(forms: dict) -> dict:
@@ -221,11 +235,28 @@ def _core() -> SimpleNamespace:
             c.p32[count] = m + 1
 
     @ti.func
+    def own_mark(c: ti.template(), n, a, x):
+        # agent a's map has just set an agent mark at cell x: its own_marks list notes it (or
+        # stops being complete when it is full)
+        count = k.seg(c, "frame.own_mark_count", n) + a
+        m = c.p32[count]
+        if m >= 0:
+            cap = 2 * c.n_agents + 8  # own_mark_cap
+            if m < cap:
+                c.p32[k.seg(c, "frame.own_marks", n) + a * cap + m] = x
+                c.p32[count] = m + 1
+            else:
+                c.p32[count] = -1
+
+    @ti.func
     def learn(c: ti.template(), n, a, x, v):
         # agent a's map takes value v (not -1) at cell x, logging the word if x was unknown
         ua = (n * c.n_agents + a) * ((c.hw + 63) >> 6)
         if c.unk[ua + (x >> 6)] & bit(x) != 0:
             log_word(c, n, a, x >> 6)
+        if v == 2:
+            if c.twos[ua + (x >> 6)] & bit(x) == 0:
+                own_mark(c, n, a, x)
         set_cell(c.known, c.unk, c.twos, (n * c.n_agents + a) * c.hw, ua, x, v)
 
     @ti.func
@@ -249,7 +280,12 @@ def _core() -> SimpleNamespace:
         if gain != 0:
             log_word(c, n, a, q)
             c.unk[ua] ^= gain
-            c.twos[ua] |= gain & c.twos[ub]
+            marks = gain & c.twos[ub]
+            c.twos[ua] |= marks
+            while marks != 0:
+                low, j = low_bit(marks)
+                marks ^= low
+                own_mark(c, n, a, q * 64 + j)
             gained = ti.cast(ti.math.popcnt(gain), ti.i32)
             ka = (n * c.n_agents + a) * c.hw + q * 64
             kb = (n * c.n_agents + b) * c.hw + q * 64
@@ -300,35 +336,51 @@ def _core() -> SimpleNamespace:
 
     @ti.func
     def mark(c: ti.template(), n, a, x):
-        # agent a's map marks an agent at cell x
-        learn(c, n, a, x, 2)
-        list_mark(c, n, x)
+        # agent a's map marks an agent at cell x (a mark already there is listed, so nothing
+        # changes)
+        if c.twos[(n * c.n_agents + a) * ((c.hw + 63) >> 6) + (x >> 6)] & bit(x) == 0:
+            learn(c, n, a, x, 2)
+            list_mark(c, n, x)
+
+    @ti.func
+    def mark_list(c: ti.template(), n, a):
+        # where agent a's marks are to be looked for: (start, count) in c.p32, its own
+        # list when complete, else every listed cell
+        cap = 2 * c.n_agents + 8  # own_mark_cap
+        m = c.p32[k.seg(c, "frame.own_mark_count", n) + a]
+        at = k.seg(c, "frame.own_marks", n) + a * cap
+        if m < 0:
+            m = c.p32[k.seg(c, "frame.mark_count", n)]
+            at = k.seg(c, "frame.mark_cells", n)
+        return at, m
 
     @ti.func
     def marks_of(c: ti.template(), n, a, b):
         # agent a's map, which knows every cell b's does, takes b's agent marks
         nw = (c.hw + 63) >> 6
         ub = (n * c.n_agents + b) * nw
-        count = c.p32[k.seg(c, "frame.mark_count", n)]
-        cells = k.seg(c, "frame.mark_cells", n)
-        for t in range(count):
-            x = c.p32[cells + t]
+        at, m = mark_list(c, n, b)
+        for t in range(m):
+            x = c.p32[at + t]
             if c.twos[ub + (x >> 6)] & bit(x) != 0:
                 learn(c, n, a, x, 2)
 
     @ti.func
-    def forget_marks(c: ti.template(), n, ka, ua):
-        # the agent marks of the map at known[ka:] (bitsets at ua) become free cells: they are
-        # all at listed cells
-        count = c.p32[k.seg(c, "frame.mark_count", n)]
-        cells = k.seg(c, "frame.mark_cells", n)
-        for t in range(count):
-            x = c.p32[cells + t]
+    def forget_marks(c: ti.template(), n, a):
+        # the agent marks of agent a's map become free cells (they are all in its own list when
+        # that is complete, and all at listed cells in any case); its own list starts again
+        nw = (c.hw + 63) >> 6
+        ka = (n * c.n_agents + a) * c.hw
+        ua = (n * c.n_agents + a) * nw
+        at, m = mark_list(c, n, a)
+        for t in range(m):
+            x = c.p32[at + t]
             q = ua + (x >> 6)
             b = bit(x)
             if c.twos[q] & b != 0:
                 c.twos[q] ^= b
                 c.known[ka + x] = ti.cast(0, ti.i8)
+        c.p32[k.seg(c, "frame.own_mark_count", n) + a] = 0
 
     # ---------------------------------------------------------------- bitsets of the maps
     @ti.func
@@ -344,6 +396,7 @@ def _core() -> SimpleNamespace:
         c.p32[k.seg(c, "frame.dist_count", n)] = -1  # the arrays may have changed since
         c.p32[k.seg(c, "frame.taken_count", n)] = -1
         for a in range(c.n_agents):
+            c.p32[k.seg(c, "frame.own_mark_count", n) + a] = -1  # marks only listed
             for q in range(nw):
                 c.unk[ub + a * nw + q] = ti.u64(0)
                 c.twos[ub + a * nw + q] = ti.u64(0)
@@ -700,14 +753,14 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     for a in range(n_agents):
                         if a != i and c.memb[mb + a] != 0:
                             catch_up(c, n, i, a)
-                    forget_marks(c, n, ka, ua)
+                    forget_marks(c, n, i)
                     for a in range(n_agents):
                         if c.memb[mb + a] != 0:
                             mark(c, n, i, c.pos[(mb + a) * 2] * w + c.pos[(mb + a) * 2 + 1])
                     for a in range(n_agents):
                         if a != i and c.memb[mb + a] != 0:
                             catch_up(c, n, a, i)
-                            forget_marks(c, n, nb + a * hw, (mb + a) * nw)
+                            forget_marks(c, n, a)
                             marks_of(c, n, a, i)
                     # -- the distinct-goals rule: goals held in the group are taken
                     use = 0
@@ -827,7 +880,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             ub = n * n_agents * nw
             for a in range(n_agents):
                 if talk(c, n, a, a) != 0:  # a failed agent's map changes no more
-                    forget_marks(c, n, nb + a * hw, ub + a * nw)
+                    forget_marks(c, n, a)
             unlist_marks(c, n)  # every live map has forgotten every listed mark
             for a in range(n_agents):
                 if talk(c, n, a, a) != 0:
