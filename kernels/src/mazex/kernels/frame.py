@@ -84,6 +84,11 @@ class _FrameScratch:
     and the map's marks are then looked for at every listed cell. A map holds a few marks (its
     agent's cell and those of the agents in range), so forgetting them or copying them costs
     that many cells, not one per agent.
+    ``near`` (valid while ``near_ready`` is 1): per agent ``a``, a bitset row over the agents
+    ``b`` with ``in_range(a, b)`` at their present cells. With a comm form whose ``in_range``
+    depends on the two cells only (``positional``) and no ``link`` of its own, the exchange reads
+    these rows, and an agent's move asks ``in_range`` again for its own pairs only: an exchange
+    then costs the pairs that talk, not every pair.
     ``dist_cells`` (``dist_count``): the cells the last search into ``c.dist`` reached; the next
     one resets just these (-1: unknown, reset the whole grid), so a search costs what it
     explores. ``taken_cells`` (``taken_count``): the same for the distinct-goals rule's ``taken``."""
@@ -99,6 +104,8 @@ class _FrameScratch:
                 "mark_count": (np.int32, 1, 0),
                 "own_marks": (np.int32, agents * own_mark_cap(agents), 0),
                 "own_mark_count": (np.int32, agents, -1),
+                "near": (np.uint64, agents * ((agents + 63) // 64), 0),
+                "near_ready": (np.int32, 1, 0),
                 "dist_cells": (np.int32, h * w, 0), "dist_count": (np.int32, 1, -1),
                 "taken_cells": (np.int32, 2 * agents + 2, 0), "taken_count": (np.int32, 1, -1)}
 
@@ -395,6 +402,7 @@ def _core() -> SimpleNamespace:
         reset_logs(c, n)
         c.p32[k.seg(c, "frame.dist_count", n)] = -1  # the arrays may have changed since
         c.p32[k.seg(c, "frame.taken_count", n)] = -1
+        c.p32[k.seg(c, "frame.near_ready", n)] = 0  # the agents may have moved since
         for a in range(c.n_agents):
             c.p32[k.seg(c, "frame.own_mark_count", n) + a] = -1  # marks only listed
             for q in range(nw):
@@ -821,13 +829,46 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     if comm is not None:
         in_range = comm.in_range
         pair_bits = comm.pair_bits
-        # who exchanges in an agent step's exchange: the form's own link, else in_range
-        if getattr(comm, "link", None) is not None:
+        # who exchanges in an agent step's exchange: the form's own link, else in_range (kept
+        # in the near rows between moves when the form's in_range is positional)
+        own_link = getattr(comm, "link", None) is not None
+        near_rows = not own_link and bool(getattr(comm, "positional", True))
+        if own_link:
             link = comm.link
         else:
             @ti.func
             def link(c: ti.template(), n, a, b, step):
                 return in_range(c, n, a, b)
+
+        @ti.func
+        def set_near(c: ti.template(), n, a, b, v):
+            # near row a holds v at agent b
+            q = k.seg(c, "frame.near", n) + a * ((c.n_agents + 63) >> 6) + (b >> 6)
+            if v != 0:
+                c.pu64[q] |= k.bit(b)
+            else:
+                c.pu64[q] &= ~k.bit(b)
+
+        @ti.func
+        def near_build(c: ti.template(), n):
+            # every near row, from the agents' present cells
+            for a in range(c.n_agents):
+                for b in range(c.n_agents):
+                    v = 0
+                    if a != b:
+                        v = in_range(c, n, a, b)
+                    set_near(c, n, a, b, v)
+            c.p32[k.seg(c, "frame.near_ready", n)] = 1
+
+        @ti.func
+        def near_moved(c: ti.template(), n, i):
+            # agent i has moved: its pairs' answers again (both orders: in_range is asked as
+            # the exchange asks it)
+            if c.p32[k.seg(c, "frame.near_ready", n)] != 0:
+                for b in range(c.n_agents):
+                    if b != i:
+                        set_near(c, n, i, b, in_range(c, n, i, b))
+                        set_near(c, n, b, i, in_range(c, n, b, i))
 
         @ti.func
         def inrange_run(c: ti.template(), n):
@@ -886,16 +927,35 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if talk(c, n, a, a) != 0:
                     mark(c, n, a, c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1])
             bits = ti.cast(0, ti.i64)
-            for a in range(n_agents):
-                acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
-                for b in range(n_agents):
-                    if a != b and talk(c, n, a, b) != 0:
-                        if link(c, n, a, b, step):
-                            # a takes the cells b learned since a last took b's
-                            cells = catch_up(c, n, a, b)
-                            mark(c, n, a, acell)
-                            mark(c, n, a, c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1])
-                            bits += pair_bits(c, n, a, b, cells)
+            if ti.static(near_rows):
+                if c.p32[k.seg(c, "frame.near_ready", n)] == 0:
+                    near_build(c, n)
+                nwa = (n_agents + 63) >> 6
+                for a in range(n_agents):
+                    acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
+                    row = k.seg(c, "frame.near", n) + a * nwa
+                    for q in range(nwa):
+                        linked = c.pu64[row + q]  # the agents b in range of a, in index order
+                        while linked != 0:
+                            low, j = low_bit(linked)
+                            linked ^= low
+                            b = q * 64 + j
+                            if talk(c, n, a, b) != 0:
+                                cells = catch_up(c, n, a, b)
+                                mark(c, n, a, acell)
+                                mark(c, n, a, c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1])
+                                bits += pair_bits(c, n, a, b, cells)
+            else:
+                for a in range(n_agents):
+                    acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
+                    for b in range(n_agents):
+                        if a != b and talk(c, n, a, b) != 0:
+                            if link(c, n, a, b, step):
+                                # a takes the cells b learned since a last took b's
+                                cells = catch_up(c, n, a, b)
+                                mark(c, n, a, acell)
+                                mark(c, n, a, c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1])
+                                bits += pair_bits(c, n, a, b, cells)
             c.comm_bits[n] += bits
 
         @ti.func
@@ -957,6 +1017,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     c.pos[pb + 2 * i + 1] = nc
                     c.moves[n * n_agents + i] += 1
                     moved = 1
+                    if ti.static(near_rows):
+                        near_moved(c, n, i)
             elif c.reset_stuck != 0:
                 # "cannot move" (no step): the anti-revisit counts start again
                 for x in range(hw):

@@ -148,9 +148,15 @@ class CommKernel(KernelForm):
     The exchange itself is the frame's: agent marks are forgotten, every agent marks its own
     cell, then each ordered pair that links copies ``b``'s values into ``a``'s unknown cells and
     marks both cells.
+    ``positional`` (default True): ``in_range`` depends on the two agents' cells and on what
+    stays fixed during a run (``c.truth``, the form's scalars) only. The frame then keeps its
+    answers in a bitset per agent and asks again only for the pairs of an agent that moved, so
+    an exchange costs the pairs that talk. A form whose range changes otherwise (with the round,
+    say) sets it False.
     """
 
     link = None
+    positional = True
 
 
 class PartitionKernel(KernelForm):
