@@ -36,18 +36,20 @@ TARGETS = (
     ("cu-lvp", "rooms", {}, 256, 256, 60.0),
 )
 
-# one run in a fresh process: warm-up on a small maze (kernel loading), then the timed run
+# one run in a fresh process: warm-up (kernel loading: two rounds of the same run), then the timed run
 _ONE_RUN = r"""
 import json, os, resource, sys, time
 os.environ["MAZEX_THREADS"] = "1"
-from mazex.core import ExperimentConfig, run_batch
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
 sel, maze, params, size, agents, p = json.loads(sys.argv[1])
-def config(n):
-    return ExperimentConfig(selector=sel, agents=agents, size=n, obstacle_prob=p,
-                            maze_generator=maze, maze_params=params)
-run_batch(config(max(agents // 2, 32) if maze == "rooms" else 32), [1])
+def config(**options):
+    return ExperimentConfig(selector=sel, agents=agents, size=size, obstacle_prob=p,
+                            maze_generator=maze, maze_params=params,
+                            options=ModelOptions(**options))
+# warm-up: two rounds of the same run load the kernels it uses (some forms size theirs to the grid)
+run_batch(config(round_cap=2), [1])
 cpu, wall = time.process_time(), time.perf_counter()
-row = run_batch(config(size), [1])[0]
+row = run_batch(config(), [1])[0]
 print(json.dumps({"cpu": time.process_time() - cpu, "wall": time.perf_counter() - wall,
                   "rounds": row["rounds"], "completed": bool(row["completed"]),
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))

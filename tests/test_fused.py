@@ -196,7 +196,7 @@ def test_hedac_whole_runs_only_for_its_own_step_and_grids_that_fit(registry, mon
 
     whole, own = engine(hedac_cls()), engine(Mine())
     assert whole._loop is not None and own._loop is None
-    monkeypatch.setattr(hedac_kernel, "HEAT_SLOT", 9 * 9)  # too small a scratch part: step by step
+    monkeypatch.setattr(hedac_kernel, "HEAT_SLOTS", (9 * 9,))  # too small a scratch part: step by step
     assert engine(hedac_cls())._loop is None
     a, b = whole.run(), own.run()
     for name in ("known", "central", "pos", "region", "steps_off", "moves", "comm_bits", "rounds",

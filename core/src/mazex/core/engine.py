@@ -182,6 +182,8 @@ class Engine:
         B, A, H, W = self.B, self.A, self.H, self.W
         # the plugins' kernel forms (mazex.kernels.protocol) put their rules inside the kernels
         sform = selector.kernel_form() if options.fused else None
+        if sform is not None and selector.mode == "move":
+            sform = sform.for_grid(H, W)  # a form sized for this grid (its scratch)
         cform = comm.kernel_form() if options.fused else None
         pform = partitioner.kernel_form() if options.fused else None
         self._fused = None

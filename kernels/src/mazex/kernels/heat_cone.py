@@ -860,23 +860,34 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
     return heat_one, tree
 
 
-#: a whole-run kernel holds each run's heat scratch in a part of this many grid entries: grids up
-#: to (H + 2) * (W + 2) + 1 <= HEAT_SLOT cells (about 179 x 179)
-HEAT_SLOT = 1 << 15
+#: a whole-run kernel holds each run's heat scratch in a part of one of these sizes (grid entries
+#: and as many slots, about 100 bytes an entry): the smallest that holds the grid's
+#: (H + 2) * (W + 2) + 1 entries, so about 179 x 179, 360 x 360, 722 x 722 and 1022 x 1022 cells.
+#: Each size is its own compiled kernel and scratch, made on first use.
+HEAT_SLOTS = (1 << 15, 1 << 17, 1 << 19, 1 << 20)
+#: the smallest part (the one every grid up to about 179 x 179 uses)
+HEAT_SLOT = HEAT_SLOTS[0]
 _POOLS: dict = {}
 
 
-def heat_pool(n_parts: int):
-    """Heat scratch of ``n_parts`` parts of :data:`HEAT_SLOT` entries for kernels that work on
-    several grids at once, built once per part count: ``(heat_one, busy)``, ``busy`` an int32
-    field with one flag per part (``acquire_part``/``release_part`` in the kernel, or one part
-    per launch when it runs serially). Launches that share the pool must not overlap."""
-    got = _POOLS.get(n_parts)
+def heat_slot_for(h: int, w: int, sizes: tuple[int, ...] = HEAT_SLOTS) -> int | None:
+    """The smallest of ``sizes`` whose part holds an ``h x w`` grid, or ``None``."""
+    need = (h + 2) * (w + 2) + 1
+    return next((s for s in sizes if need <= s), None)
+
+
+def heat_pool(n_parts: int, part_entries: int = HEAT_SLOT):
+    """Heat scratch of ``n_parts`` parts of ``part_entries`` entries (one of :data:`HEAT_SLOTS`)
+    for kernels that work on several grids at once, built once per part count and size:
+    ``(heat_one, busy)``, ``busy`` an int32 field with one flag per part (``acquire_part``/
+    ``release_part`` in the kernel, or one part per launch when it runs serially). Launches
+    that share the pool must not overlap."""
+    got = _POOLS.get((n_parts, part_entries))
     if got is None:
         ti = ensure_init()
-        heat_one, _ = heat_funcs(n_parts * HEAT_SLOT, n_parts * HEAT_SLOT, HEAT_SLOT)
+        heat_one, _ = heat_funcs(n_parts * part_entries, n_parts * part_entries, part_entries)
         busy = ti.field(ti.i32, shape=n_parts)
-        got = _POOLS[n_parts] = (heat_one, busy)
+        got = _POOLS[(n_parts, part_entries)] = (heat_one, busy)
     return got
 
 

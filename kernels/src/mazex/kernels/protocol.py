@@ -120,7 +120,9 @@ class MoveKernel(_SelectorForm):
     ``self.end_run(c, n)``, when defined, run before the first and after the last round of run
     ``n``.
     ``exclusive``: launches must not overlap (shared scratch fields), so the frame serialises
-    them. :meth:`fits` says whether a grid is within the form's limits.
+    them. :meth:`fits` says whether a grid is within the form's limits; :meth:`for_grid` gives
+    the form to use on a grid (one sized for it: its compile-time scratch, say), which the engine
+    asks before :meth:`fits`.
     """
 
     mode = "move"
@@ -128,6 +130,9 @@ class MoveKernel(_SelectorForm):
 
     def fits(self, h: int, w: int) -> bool:
         return True
+
+    def for_grid(self, h: int, w: int) -> "MoveKernel":
+        return self
 
 
 class CommKernel(KernelForm):

@@ -5,16 +5,34 @@ it in ``tests/test_fused.py``).
 The heat comes from :func:`mazex.kernels.heat_cone.heat_funcs`' ``heat_one`` with ``decide``:
 it settles which neighbour holds the largest value exactly as the full field would, usually
 after far fewer sweeps. Each run being worked on at once takes a part of the shared heat
-scratch for its whole run (so launches are exclusive); grids up to about 179 x 179 fit."""
+scratch for its whole run (so launches are exclusive). The part's size is a compile-time choice
+made from the grid (:meth:`HedacKernel.for_grid`, the smallest of ``HEAT_SLOTS`` that holds it),
+so a 512 x 512 maze runs in its own whole-run kernel too, and small grids keep their small
+scratch."""
 
 import numpy as np
 
-from mazex.kernels.heat_cone import HEAT_SLOT, heat_pool
+from mazex.kernels.heat_cone import HEAT_SLOTS, heat_pool, heat_slot_for
 from mazex.kernels.protocol import MoveKernel
 
 
 class HedacKernel(MoveKernel):
     exclusive = True
+    #: the heat scratch part this form is built for (grid entries)
+    heat_slot = HEAT_SLOTS[0]
+
+    def for_grid(self, h, w):
+        # the form for an h x w grid: the smallest heat part that holds it (this form when it
+        # is this one's, or when none does: fits then says no)
+        slot = heat_slot_for(h, w, HEAT_SLOTS)
+        if slot is None or slot == self.heat_slot:
+            return self
+        form = type(self)(self.plugin)
+        form.heat_slot = slot
+        return form
+
+    def static_options(self):
+        return (self.heat_slot,)
 
     def scalars(self):
         p = self.plugin.params
@@ -30,13 +48,14 @@ class HedacKernel(MoveKernel):
         }
 
     def fits(self, h, w):
-        return (h + 2) * (w + 2) + 1 <= HEAT_SLOT
+        return (h + 2) * (w + 2) + 1 <= min(self.heat_slot, max(HEAT_SLOTS))
 
     def build(self, k):
         ti = k.ti
         serial = k.serial
         n_parts = 1 if serial else k.threads
-        heat_one, busy = heat_pool(n_parts)
+        slot_entries = self.heat_slot
+        heat_one, busy = heat_pool(n_parts, slot_entries)
 
         @ti.func
         def begin_run(c: ti.template(), n):
@@ -122,8 +141,11 @@ class HedacKernel(MoveKernel):
                 gr = sr
                 gc = sc
                 if dmin < k.big:
+                    # the nearest candidates are among the cells the search reached (every cell
+                    # of level dmin was found before it stopped), the first by tie rank
                     best_rank = k.big
-                    for x in range(hw):
+                    for q in range(tail):
+                        x = c.queue[qb + q]
                         if c.dist[db + x] == dmin and c.known[ka + x] == -1 and c.steps_off[ka + x] <= thr \
                                 and c.region[ka + x] != 0:
                             rk = k.tie_rank(c, n, i, x)
@@ -175,7 +197,7 @@ class HedacKernel(MoveKernel):
                 want[s] = ok
                 c.p32[tb + 2 * s] = ti.select(ok, rr, -1)
                 c.p32[tb + 2 * s + 1] = ti.select(ok, cc, -1)
-            hmb = c.p32[k.seg(c, "selector.part", n)] * HEAT_SLOT
+            hmb = c.p32[k.seg(c, "selector.part", n)] * ti.static(slot_entries)
             found = heat_one(hmb, hmb, c.known, ka, c.steps_off, ka, thr, c.region, ka, sr, sc,
                              c.p32, tb, 4, c.pf64, vb, k.scalar(c, "selector.alpha"),
                              k.scalar(c, "selector.iterations"), h, w, True)
