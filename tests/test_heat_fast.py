@@ -262,3 +262,18 @@ def test_hedac_choices_match_full_field_over_whole_runs(agents, obstacle_prob, p
                               selector_params=params, options=ModelOptions(fused=False))
     rows = run_batch(config, [3, 4, 5], engine_hook=hook)
     assert len(rows) == 3 and sum(calls) > 50
+
+
+def test_hedac_form_sizes_its_heat_scratch_to_the_grid():
+    # the whole-run form takes the smallest heat part that holds the grid, each size its own
+    # compiled kernel (cache key); past the largest part the step-by-step path runs (fits)
+    from mazex.kernels.heat_cone import HEAT_SLOTS, heat_slot_for
+    from mazex.plugins.hedac import Hedac
+
+    form = Hedac().kernel_form()
+    assert heat_slot_for(179, 179) == HEAT_SLOTS[0] and heat_slot_for(180, 180) == HEAT_SLOTS[1]
+    assert form.for_grid(31, 31) is form and form.fits(31, 31) and not form.fits(512, 512)
+    big = form.for_grid(512, 512)
+    assert big.heat_slot == 1 << 19 == heat_slot_for(512, 512) and big.fits(512, 512)
+    assert big.cache_key() != form.cache_key() and big.plugin is form.plugin
+    assert heat_slot_for(1100, 1100) is None and not form.for_grid(1100, 1100).fits(1100, 1100)
