@@ -52,7 +52,16 @@ _EXCLUSIVE_LOCK = threading.Lock()
 FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "keep_central",
               "limit", "reset_stuck", "use_prank", "union", "stop_when_idle", "round_cap",
               "curve_cap", "set_table", "idle_limit", "do_start", "start_reselect", "n_agents",
-              "h", "w")
+              "h", "w", "guided", "field_payback")
+
+# guided path searches (see _FrameScratch): whole goal-mode runs on grids of at least
+# GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
+# search of the whole grid) when the cells it reached times its path's length (roughly what the
+# field may save while the agent walks that path) is at least FIELD_PAYBACK grids
+GUIDED_MIN_CELLS = 4096
+FIELD_PAYBACK = 2
+#: what the guided searches' counts count (WholeRun.search_counts)
+SEARCH_COUNTS = ("guided", "plain", "fields")
 
 class _FrameScratch:
     """The frame's own scratch segments (role ``frame``), beside the forms'.
@@ -91,11 +100,24 @@ class _FrameScratch:
     then costs the pairs that talk, not every pair.
     ``dist_cells`` (``dist_count``): the cells the last search into ``c.dist`` reached; the next
     one resets just these (-1: unknown, reset the whole grid), so a search costs what it
-    explores. ``taken_cells`` (``taken_count``): the same for the distinct-goals rule's ``taken``."""
+    explores. ``taken_cells`` (``taken_count``): the same for the distinct-goals rule's ``taken``.
+    Guided path searches (whole goal-mode runs on grids of ``GUIDED_MIN_CELLS`` or more; empty
+    segments elsewhere): ``goal_field`` per agent, the distances to the cell ``field_goal`` (-1:
+    none) on its map where walls and cells stepped off more than the revisit limit block (agent
+    marks do not). Those only grow while the field is kept (a reset of the counts, or a failure,
+    drops it), so the field stays a consistent lower bound of a path's length to that cell, and
+    the agent's searches towards it are guided by it (``plan_guided``: the same path as a plain
+    search, reaching about the cells near shortest paths instead of every nearer cell).
+    ``field_bucket``: that search's two levels. ``search_counts``: ``SEARCH_COUNTS`` (since the
+    scratch was made; :meth:`WholeRun.search_counts`)."""
 
     @staticmethod
-    def scratch(agents, h, w):
-        return {"learned": (np.int32, agents * h * w, 0), "learned_count": (np.int32, agents, 0),
+    def scratch(agents, h, w, guided=False):
+        return {"goal_field": (np.int32, agents * h * w if guided else 0, -1),
+                "field_goal": (np.int32, agents, -1),
+                "field_bucket": (np.int32, 2 * h * w if guided else 0, 0),
+                "search_counts": (np.int32, len(SEARCH_COUNTS), 0),
+                "learned": (np.int32, agents * h * w, 0), "learned_count": (np.int32, agents, 0),
                 "pushed": (np.int32, agents, -1), "pair_seen": (np.int64, agents * agents, -1),
                 "region_fp": (np.int64, agents, 0), "plan_dist": (np.int32, h * w, -1),
                 "region_bits": (np.uint64, agents * ((h * w + 63) // 64), 0),
@@ -177,11 +199,16 @@ class Scratch:
     """The scratch pools of a composition for a batch: per segment ``B`` parts of its per-run
     length, one pool per dtype; ``layout`` holds (start, per-run length) per segment."""
 
-    def __init__(self, forms: dict[str, KernelForm], batch: int, agents: int, h: int, w: int):
+    def __init__(self, forms: dict[str, KernelForm], batch: int, agents: int, h: int, w: int,
+                 guided: bool = False):
         sizes = {name: 0 for name, _ in _POOLS}
         parts: list[tuple[str, int, int, object]] = []
         for role, form in _with_frame(forms).items():
-            for name, (dtype, per_run, fill) in form.scratch(agents, h, w).items():
+            if role == "frame":
+                segments = form.scratch(agents, h, w, guided=guided)
+            else:
+                segments = form.scratch(agents, h, w)
+            for name, (dtype, per_run, fill) in segments.items():
                 dname = np.dtype(dtype).name
                 if dname not in sizes:
                     raise TypeError(f"{role} scratch '{name}': dtype {dname} is not one of "
@@ -1020,26 +1047,91 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     if ti.static(near_rows):
                         near_moved(c, n, i)
             elif c.reset_stuck != 0:
-                # "cannot move" (no step): the anti-revisit counts start again
+                # "cannot move" (no step): the anti-revisit counts start again (and the goal
+                # field, which took them as they were, is dropped)
                 for x in range(hw):
                     c.steps_off[ka + x] = 0
+                c.p32[k.seg(c, "frame.field_goal", n) + i] = -1
             sense_agent(c, n, i)
             exchange_run(c, n, i)
             push_agent(c, n, i)
             return moved
 
         @ti.func
+        def field_build(c: ti.template(), n, i, g):
+            # agent i's goal field: distances to cell g on its map where walls and cells stepped
+            # off more than limit times block (agent marks do not)
+            hw = c.hw
+            ka = (n * c.n_agents + i) * hw
+            fb = k.seg(c, "frame.goal_field", n) + i * hw
+            qb = n * (hw + 1)
+            for x in range(hw):
+                c.p32[fb + x] = -1
+            c.p32[fb + g] = 0
+            c.queue[qb] = g
+            head = 0
+            tail = 1
+            while head < tail:
+                cell = c.queue[qb + head]
+                head += 1
+                d1 = c.p32[fb + cell] + 1
+                for kn in range(4):
+                    j = k.neighbour(cell, c.w, kn)
+                    if c.p32[fb + j] < 0 and c.known[ka + j] != 1 and \
+                            (c.limit < 0 or c.steps_off[ka + j] <= c.limit):
+                        c.p32[fb + j] = d1
+                        c.queue[qb + tail] = j
+                        tail += 1
+            c.p32[k.seg(c, "frame.field_goal", n) + i] = g
+
+        @ti.func
+        def plan_step(c: ti.template(), n, i, guided: ti.template()):
+            # agent i's next cell towards its goal: a plain search, or with guided (a whole run)
+            # and goal fields on, a search guided by the goal's field when it has one; a costly
+            # plain search towards a distant goal builds that goal's field
+            hw = c.hw
+            pb = n * c.n_agents * 2
+            ka = (n * c.n_agents + i) * hw
+            plan_db = k.seg(c, "frame.plan_dist", n)
+            qb = n * (hw + 1)
+            sr = c.pos[pb + 2 * i]
+            sc = c.pos[pb + 2 * i + 1]
+            gr = c.goal[pb + 2 * i]
+            gc = c.goal[pb + 2 * i + 1]
+            g = gr * c.w + gc
+            nr = sr
+            nc = sc
+            with_field = 0
+            if ti.static(guided):
+                if c.guided != 0 and c.p32[k.seg(c, "frame.field_goal", n) + i] == g:
+                    with_field = 1
+            if with_field != 0:
+                nr, nc, guided_dist, guided_reached = k.plan_guided(
+                    c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, c.p32,
+                    k.seg(c, "frame.goal_field", n) + i * hw, c.p32, k.seg(c, "frame.field_bucket", n),
+                    sr, sc, gr, gc, c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
+                c.p32[k.seg(c, "frame.search_counts", n)] += 1
+            else:
+                goal_dist, reached = 0, 0
+                nr, nc, goal_dist, reached = k.plan(
+                    c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc, gr, gc,
+                    c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
+                if ti.static(guided):
+                    if c.guided != 0:
+                        c.p32[k.seg(c, "frame.search_counts", n) + 1] += 1
+                        if goal_dist > 0 and ti.cast(reached, ti.i64) * goal_dist >= \
+                                ti.cast(c.field_payback, ti.i64) * hw:
+                            field_build(c, n, i, g)
+                            c.p32[k.seg(c, "frame.search_counts", n) + 2] += 1
+            return nr, nc
+
+        @ti.func
         def goal_steps_run(c: ti.template(), n, rebuild: ti.template()):
             # the A agent steps of a goal-mode round: plan towards the goal, then act_run; the
-            # bitsets are built first with rebuild, else they must be up to date
-            hw = c.hw
+            # bitsets are built first with rebuild (a launch of its own), else they must be up
+            # to date (a whole run, whose searches may be guided: plan_step)
             c.moved[n] = ti.cast(0, ti.i8)
             if c.active[n] != 0:
-                nb = n * c.n_agents * hw
-                pb = n * c.n_agents * 2
-                db = n * hw
-                qb = n * (hw + 1)
-                plan_db = k.seg(c, "frame.plan_dist", n)
                 if ti.static(rebuild):
                     bits_run(c, n)
                 any_moved = 0
@@ -1047,10 +1139,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     if ti.static(faulty):
                         if alive(c, n, i) == 0:
                             continue  # a failed agent takes no step
-                    nr, nc = k.plan(c.known, nb + i * hw, c.steps_off, c.limit, c.p32, plan_db, c.queue,
-                                    qb, c.pos[pb + 2 * i], c.pos[pb + 2 * i + 1], c.goal[pb + 2 * i],
-                                    c.goal[pb + 2 * i + 1], c.order, c.prank, db, c.use_prank,
-                                    c.h, c.w)
+                    nr, nc = plan_step(c, n, i, not rebuild)
                     any_moved |= act_run(c, n, i, nr, nc)
                 c.moved[n] = ti.cast(any_moved, ti.i8)
 
@@ -1110,6 +1199,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                                 v = -1
                             set_cell(c.known, c.unk, c.twos, ka, (mb + a) * nw, x, v)
                             k.set_region(c, n, a, x, 0)
+                        c.p32[k.seg(c, "frame.field_goal", n) + a] = -1  # its walls are lost
                         if ti.static(goal_mode):
                             c.goal[(mb + a) * 2] = c.pos[(mb + a) * 2]
                             c.goal[(mb + a) * 2 + 1] = c.pos[(mb + a) * 2 + 1]
@@ -1248,6 +1338,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 bits_run(c, n)
                 tbits_run(c, n)
                 region_bits_run(c, n)
+                for a in range(c.n_agents):  # the maps may have changed since an earlier launch
+                    c.p32[k.seg(c, "frame.field_goal", n) + a] = -1
                 starting = c.do_start
             while c.active[n] != 0:
                 if starting != 0:
@@ -1293,10 +1385,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 idle_limit = ints[ti.static(fi("idle_limit"))]
                 do_start = ints[ti.static(fi("do_start"))]
                 start_reselect = ints[ti.static(fi("start_reselect"))]
+                guided = ints[ti.static(fi("guided"))]
+                field_payback = ints[ti.static(fi("field_payback"))]
                 n_agents = ints[ti.static(fi("n_agents"))]
                 h = ints[ti.static(fi("h"))]
                 w = ints[ti.static(fi("w"))]
                 whole_goal_run(context(
+                    guided=guided, field_payback=field_payback,
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, union=union, stop_when_idle=stop_when_idle,
@@ -1515,20 +1610,23 @@ def _name(form) -> str:
 class _Part:
     """A launcher's composition, its scalars and scratch for a batch."""
 
-    def __init__(self, forms: dict, batch: int, agents: int, shape: tuple[int, int]):
+    def __init__(self, forms: dict, batch: int, agents: int, shape: tuple[int, int],
+                 guided: bool = False):
         h, w = shape
         self.shape = (batch, agents, h, w)
+        self.guided = bool(guided)
         # a batch of one run gains nothing from threads: the one-thread variant (the one `make`
         # compiles, shared with the study's workers)
         self.kernels = compose(forms.get("selector"), forms.get("comm"), forms.get("partitioner"),
                                serial=serial_mode() or batch == 1, faults=forms.get("faults"))
         self.forms = {role: f for role, f in forms.items() if f is not None}
-        self.scratch = Scratch(self.forms, batch, agents, h, w)
+        self.scratch = Scratch(self.forms, batch, agents, h, w, guided=self.guided)
 
     def tail(self, frame: dict) -> tuple:
         b, a, h, w = self.shape
-        ints, floats = self.kernels.layout.scalars({**frame, "n_agents": a, "h": h, "w": w},
-                                                   self.forms)
+        ints, floats = self.kernels.layout.scalars(
+            {**frame, "n_agents": a, "h": h, "w": w, "guided": int(self.guided),
+             "field_payback": FIELD_PAYBACK}, self.forms)
         return (ints, floats) + self.scratch.args()
 
 
@@ -1703,7 +1801,8 @@ class WholeRun(_Part):
                  ranks: SetRanks, cap: int, goal: GoalUpdate | None = None, faults=None):
         batch, agents, h, w = steps.shape
         super().__init__({"selector": selector, "comm": comm, "partitioner": partitioner,
-                          "faults": faults}, batch, agents, (h, w))
+                          "faults": faults}, batch, agents, (h, w),
+                         guided=selector.mode == "goal" and h * w >= GUIDED_MIN_CELLS)
         self.mode = selector.mode
         self.exclusive = bool(getattr(selector, "exclusive", False))
         self.goal, self.steps, self.reassign, self.ranks = goal, steps, reassign, ranks
@@ -1787,6 +1886,15 @@ class WholeRun(_Part):
         if alive is not None:
             s.alive[...] = alive.reshape(b, a) != 0
         return self.curve.reshape(b, self.cap)
+
+    def search_counts(self) -> dict[str, int]:
+        """The agent steps' path searches over the batch since this launcher was made: ``guided``
+        (by a goal field), ``plain``, and the goal ``fields`` built (all 0 unless guided)."""
+        m = len(SEARCH_COUNTS)
+        at = self.kernels.layout.seg_at["frame.search_counts"]
+        start = int(self.scratch.layout[2 * at])
+        counts = self.scratch.pools["int32"][start:start + m * self.shape[0]].reshape(-1, m).sum(axis=0)
+        return dict(zip(SEARCH_COUNTS, (int(v) for v in counts)))
 
     def _alive(self) -> np.ndarray | None:
         """The scratch segment ``faults.alive`` (``B * A`` int8), or ``None`` without a fault

@@ -364,10 +364,12 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         # mazex.kernels.plan for one agent: BFS from (sr, sc) up to the goal (walls, agent marks
         # and cells stepped off more than limit times block), then the trace-back; the next cell.
         # dist[db:] must hold -1 at every cell on entry, and does again on return (only the
-        # cells the BFS reached are reset: a search costs what it explores, not the grid)
+        # cells the BFS reached are reset: a search costs what it explores, not the grid).
+        # Returns (next row, next col, the goal's distance (-1: unreachable), cells reached)
         nr = sr
         nc = sc
         tail = 0
+        goal_dist = 0
         if gr != sr or gc != sc:
             g = gr * w + gc
             dist[db + sr * w + sc] = 0
@@ -385,38 +387,117 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                         dist[db + j] = d1
                         queue[qb + tail] = j
                         tail += 1
-            if dist[db + g] > 0:
-                r = gr
-                c = gc
-                while dist[db + r * w + c] > 0:
-                    nr = r
-                    nc = c
-                    d = dist[db + r * w + c]
-                    br = -1
-                    bc = -1
-                    best = 2147483647
-                    for k in ti.static(range(4)):
-                        rr = r + order[2 * k]
-                        cc = c + order[2 * k + 1]
-                        if use_rank != 0:
-                            rr = r + ti.static((1, -1, 0, 0)[k])
-                            cc = c + ti.static((0, 0, 1, -1)[k])
-                        if 0 <= rr < h and 0 <= cc < w:
-                            j = rr * w + cc
-                            if dist[db + j] == d - 1:
-                                if use_rank != 0:
-                                    if rank[rb + j] < best:
-                                        best = rank[rb + j]
-                                        br = rr
-                                        bc = cc
-                                elif br < 0:
-                                    br = rr
-                                    bc = cc
-                    r = br
-                    c = bc
+            goal_dist = dist[db + g]
+            nr, nc = trace_back(dist, db, sr, sc, gr, gc, order, rank, rb, use_rank, h, w)
         for q in range(tail):
             dist[db + queue[qb + q]] = -1
+        return nr, nc, goal_dist, tail
+
+    @ti.func
+    def trace_back(dist: ti.template(), db, sr, sc, gr, gc, order: ti.template(),
+                   rank: ti.template(), rb, use_rank, h, w):
+        # the first cell of the path a search from (sr, sc) traces back from the goal (gr, gc):
+        # from each cell the first neighbour one nearer (in order, or the lowest rank) down to
+        # distance 1; (sr, sc) when the goal is unreachable (-1) or the source
+        nr = sr
+        nc = sc
+        r = gr
+        c = gc
+        while dist[db + r * w + c] > 0:
+            nr = r
+            nc = c
+            d = dist[db + r * w + c]
+            br = -1
+            bc = -1
+            best = 2147483647
+            for k in ti.static(range(4)):
+                rr = r + order[2 * k]
+                cc = c + order[2 * k + 1]
+                if use_rank != 0:
+                    rr = r + ti.static((1, -1, 0, 0)[k])
+                    cc = c + ti.static((0, 0, 1, -1)[k])
+                if 0 <= rr < h and 0 <= cc < w:
+                    j = rr * w + cc
+                    if dist[db + j] == d - 1:
+                        if use_rank != 0:
+                            if rank[rb + j] < best:
+                                best = rank[rb + j]
+                                br = rr
+                                bc = cc
+                        elif br < 0:
+                            br = rr
+                            bc = cc
+            r = br
+            c = bc
         return nr, nc
+
+    @ti.func
+    def plan_guided(known: ti.template(), ka, steps_off: ti.template(), limit, dist: ti.template(),
+                    db, queue: ti.template(), qb, field: ti.template(), fb, bucket: ti.template(),
+                    bb, sr, sc, gr, gc, order: ti.template(), rank: ti.template(), rb, use_rank,
+                    h, w):
+        # plan() guided by the goal's field (field[fb:]: distances to the goal on a map where
+        # at least every cell that blocks now blocks, -1 where the goal is out of reach): an A*
+        # search by levels of f = distance + field, a consistent lower bound of the path's
+        # length, so a cell's distance is final once its f is the level's. It settles every cell
+        # of f up to the goal's distance D. A cell one nearer than a cell of a shortest path is on
+        # a shortest path too (f <= D), so the trace-back reads the distances plan()'s BFS would
+        # have there, and takes the same path. On adjacent open cells the field differs by
+        # exactly 1, so a neighbour's f is the level's or the level's + 2 (bucket[bb:] the one,
+        # bucket[bb + h * w:] the other). Same entry and exit state of dist[db:] as plan().
+        nr = sr
+        nc = sc
+        tail = 0
+        goal_dist = -1
+        hw = h * w
+        s0 = sr * w + sc
+        g = gr * w + gc
+        if g == s0:
+            goal_dist = 0
+        elif field[fb + s0] >= 0:
+            dist[db + s0] = 0
+            queue[qb] = s0
+            tail = 1
+            level = field[fb + s0]
+            bucket[bb] = s0
+            now = 1
+            found = big
+            while now > 0 and level <= found:
+                later = 0
+                while now > 0:
+                    now -= 1
+                    cell = bucket[bb + now]
+                    d1 = dist[db + cell] + 1
+                    for k in range(4):
+                        j = neighbour(cell, w, k)
+                        v = known[ka + j]
+                        fj = field[fb + j]
+                        if fj >= 0 and v != 1 and v != 2 and (limit < 0 or steps_off[ka + j] <= limit):
+                            dj = dist[db + j]
+                            if dj < 0 or d1 < dj:
+                                if dj < 0:
+                                    queue[qb + tail] = j
+                                    tail += 1
+                                dist[db + j] = d1
+                                if j == g:
+                                    found = ti.min(found, d1)
+                                if d1 + fj == level:
+                                    bucket[bb + now] = j
+                                    now += 1
+                                else:
+                                    bucket[bb + hw + later] = j
+                                    later += 1
+                level += 2
+                for t in range(later):  # the next level: the cells not since made nearer
+                    j = bucket[bb + hw + t]
+                    if dist[db + j] + field[fb + j] == level:
+                        bucket[bb + now] = j
+                        now += 1
+            goal_dist = dist[db + g]
+            nr, nc = trace_back(dist, db, sr, sc, gr, gc, order, rank, rb, use_rank, h, w)
+        for q in range(tail):
+            dist[db + queue[qb + q]] = -1
+        return nr, nc, goal_dist, tail
 
     # ---------------------------------------------------------------- Unex, paths, distances
     @ti.func
@@ -575,7 +656,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         region_class=region_class, set_region_class=set_region_class,
         is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
         note_dist=note_dist, dist_search=dist_search, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
-        nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, plan=plan, unex_at=unex_at,
+        nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )
