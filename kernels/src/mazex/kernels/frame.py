@@ -269,13 +269,18 @@ def _core() -> SimpleNamespace:
             c.p32[count] = m + 1
 
     @ti.func
+    def own_mark_room(c: ti.template()):
+        # the entries of one map's own_marks list (own_mark_cap: the segment holds A of them)
+        return k.seg_len(c, "frame.own_marks") // c.n_agents
+
+    @ti.func
     def own_mark(c: ti.template(), n, a, x):
         # agent a's map has just set an agent mark at cell x: its own_marks list notes it (or
         # stops being complete when it is full)
         count = k.seg(c, "frame.own_mark_count", n) + a
         m = c.p32[count]
         if m >= 0:
-            cap = 2 * c.n_agents + 8  # own_mark_cap
+            cap = own_mark_room(c)
             if m < cap:
                 c.p32[k.seg(c, "frame.own_marks", n) + a * cap + m] = x
                 c.p32[count] = m + 1
@@ -380,7 +385,7 @@ def _core() -> SimpleNamespace:
     def mark_list(c: ti.template(), n, a):
         # where agent a's marks are to be looked for: (start, count) in c.p32, its own
         # list when complete, else every listed cell
-        cap = 2 * c.n_agents + 8  # own_mark_cap
+        cap = own_mark_room(c)
         m = c.p32[k.seg(c, "frame.own_mark_count", n) + a]
         at = k.seg(c, "frame.own_marks", n) + a * cap
         if m < 0:
@@ -783,7 +788,6 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     # members. A known cell holds the truth or an agent mark (2 on a free
                     # cell), so once i knows every cell a member knows, the member's map
                     # becomes i's by taking i's cells it does not know and i's marks.
-                    ka = nb + i * hw
                     ua = (mb + i) * nw
                     for a in range(n_agents):
                         if a != i and c.memb[mb + a] != 0:
@@ -934,18 +938,24 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         break
 
         @ti.func
+        def exchange_pair(c: ti.template(), n, a, b, acell):
+            # a takes the cells b learned since a last took b's, then marks itself (at acell)
+            # and b; returns the comm model's bits for the pair, given the cells a copied
+            cells = catch_up(c, n, a, b)
+            mark(c, n, a, acell)
+            pb = n * c.n_agents * 2
+            mark(c, n, a, c.pos[pb + 2 * b] * c.w + c.pos[pb + 2 * b + 1])
+            return pair_bits(c, n, a, b, cells)
+
+        @ti.func
         def exchange_run(c: ti.template(), n, step):
             # the exchange (SPEC 4.5): marks forgotten, own cells marked, then every ordered
             # pair that links (in range, unless the form has its own link), a copying b's values
             # into its unknown cells; the comm model's bits, given the cells a copied. step: the
             # agent whose step the exchange follows (-1: the start's exchange)
-            hw = c.hw
             w = c.w
             n_agents = c.n_agents
-            nw = (hw + 63) >> 6
-            nb = n * n_agents * hw
             pb = n * n_agents * 2
-            ub = n * n_agents * nw
             for a in range(n_agents):
                 if talk(c, n, a, a) != 0:  # a failed agent's map changes no more
                     forget_marks(c, n, a)
@@ -968,21 +978,14 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                             linked ^= low
                             b = q * 64 + j
                             if talk(c, n, a, b) != 0:
-                                cells = catch_up(c, n, a, b)
-                                mark(c, n, a, acell)
-                                mark(c, n, a, c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1])
-                                bits += pair_bits(c, n, a, b, cells)
+                                bits += exchange_pair(c, n, a, b, acell)
             else:
                 for a in range(n_agents):
                     acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
                     for b in range(n_agents):
                         if a != b and talk(c, n, a, b) != 0:
                             if link(c, n, a, b, step):
-                                # a takes the cells b learned since a last took b's
-                                cells = catch_up(c, n, a, b)
-                                mark(c, n, a, acell)
-                                mark(c, n, a, c.pos[pb + 2 * b] * w + c.pos[pb + 2 * b + 1])
-                                bits += pair_bits(c, n, a, b, cells)
+                                bits += exchange_pair(c, n, a, b, acell)
             c.comm_bits[n] += bits
 
         @ti.func

@@ -64,6 +64,11 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         i = ti.static(c.seg_at[name])
         return c.seg_layout[2 * i] + n * c.seg_layout[2 * i + 1]
 
+    @ti.func
+    def seg_len(c: ti.template(), name: ti.template()):
+        # the length of one run's part of scratch segment "role.name"
+        return ti.cast(c.seg_layout[2 * ti.static(c.seg_at[name]) + 1], ti.i32)
+
     # ---------------------------------------------------------------- per-run random streams
     @ti.func
     def mix64(x):
@@ -651,7 +656,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 idx += 1
 
     return SimpleNamespace(
-        ti=ti, big=big, step=step, neighbour=neighbour, scalar=scalar, seg=seg, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
+        ti=ti, big=big, step=step, neighbour=neighbour, scalar=scalar, seg=seg, seg_len=seg_len, mix64=mix64, uniform=uniform, bit=bit, low_bit=low_bit, set_cell=set_cell,
         region_key=region_key, set_region=set_region, new_region_class=new_region_class,
         region_class=region_class, set_region_class=set_region_class,
         is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
