@@ -4,7 +4,8 @@ Everything here raises :class:`~mazex.core.errors.ExploreError` with one line na
 the accepted range and, for memory, the estimate and the limit, before anything is allocated.
 
 Memory: a run of ``A`` agents on an ``H`` x ``W`` grid holds per agent a known map (int8), a region
-(bool), the anti-revisit counts (int32) and tie ranks (int32), plus per grid the truth, the central
+(bool), the anti-revisit counts (int32), tie ranks (int32) and, in a whole goal-mode run on a grid
+of 4,096 cells or more, a goal field (int32, :mod:`mazex.kernels.frame`), plus per grid the truth, the central
 map, owners, the target area and the distance fields and scratch of a goal pick. The estimate is
 ``H * W * (BYTES_PER_AGENT_CELL * A + BYTES_PER_GRID_CELL)`` bytes per run, about twice the peak
 measured (25-30 bytes per agent and cell, under 100 bytes per cell, for every built-in selector),
