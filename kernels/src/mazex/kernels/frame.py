@@ -1081,7 +1081,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 for kn in range(4):
                     j = k.neighbour(cell, c.w, kn)
                     if c.p32[fb + j] < 0 and c.known[ka + j] != 1 and \
-                            (c.limit < 0 or c.steps_off[ka + j] <= c.limit):
+                            k.within_limit(c.steps_off[ka + j], c.limit):
                         c.p32[fb + j] = d1
                         c.queue[qb + tail] = j
                         tail += 1
@@ -1091,7 +1091,9 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
         def plan_step(c: ti.template(), n, i, guided: ti.template()):
             # agent i's next cell towards its goal: a plain search, or with guided (a whole run)
             # and goal fields on, a search guided by the goal's field when it has one; a costly
-            # plain search towards a distant goal builds that goal's field
+            # plain search towards a distant goal builds that goal's field. c.guided (the grid
+            # is large enough) is read at run time, not compiled in: one kernel serves every
+            # grid size, so a large grid compiles nothing the study has not compiled
             hw = c.hw
             pb = n * c.n_agents * 2
             ka = (n * c.n_agents + i) * hw
@@ -1109,13 +1111,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if c.guided != 0 and c.p32[k.seg(c, "frame.field_goal", n) + i] == g:
                     with_field = 1
             if with_field != 0:
-                nr, nc, guided_dist, guided_reached = k.plan_guided(
+                nr, nc, _, _ = k.plan_guided(
                     c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, c.p32,
                     k.seg(c, "frame.goal_field", n) + i * hw, c.p32, k.seg(c, "frame.field_bucket", n),
                     sr, sc, gr, gc, c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
                 c.p32[k.seg(c, "frame.search_counts", n)] += 1
             else:
-                goal_dist, reached = 0, 0
                 nr, nc, goal_dist, reached = k.plan(
                     c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc, gr, gc,
                     c.order, c.prank, n * hw, c.use_prank, c.h, c.w)

@@ -9,6 +9,7 @@ import os
 
 import numpy as np
 
+from mazex.kernels import primitives
 from mazex.kernels.runtime import configured_threads, ensure_init
 from mazex.kernels.tiers import PythonFirst
 
@@ -86,6 +87,7 @@ def _build():
     if _K:
         return _K
     ti = ensure_init()
+    prim = primitives.get()  # the shared ti.func pieces (mazex.kernels.primitives)
     # one thread: run the outer loops in the calling thread (no thread-pool hand-off per launch)
     serial = (configured_threads() or os.cpu_count() or 1) == 1
     i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
@@ -96,41 +98,6 @@ def _build():
     A32 = (np.dtype(np.int32), 1)
     A64 = (np.dtype(np.int64), 1)
     AF = (np.dtype(np.float64), 1)
-
-    @ti.func
-    def _step_back(dist: ti.template(), order: ti.template(), base, r, c, h, w):
-        # the first neighbour, in ``order``, one step nearer the source; (-1, -1) when none
-        d = dist[base + r * w + c]
-        nr = -1
-        nc = -1
-        found = 0
-        for k in ti.static(range(4)):
-            rr = r + order[2 * k]
-            cc = c + order[2 * k + 1]
-            if found == 0 and 0 <= rr < h and 0 <= cc < w:
-                if dist[base + rr * w + cc] == d - 1:
-                    nr = rr
-                    nc = cc
-                    found = 1
-        return nr, nc
-
-    @ti.func
-    def _step_back_rank(dist: ti.template(), rank: ti.template(), base, r, c, h, w):
-        # the neighbour one step nearer the source with the lowest rank (a per-run priority)
-        d = dist[base + r * w + c]
-        nr = -1
-        nc = -1
-        best = 2147483647
-        for k in ti.static(range(4)):
-            rr = r + ti.static((1, -1, 0, 0)[k])
-            cc = c + ti.static((0, 0, 1, -1)[k])
-            if 0 <= rr < h and 0 <= cc < w:
-                j = base + rr * w + cc
-                if dist[j] == d - 1 and rank[j] < best:
-                    best = rank[j]
-                    nr = rr
-                    nc = cc
-        return nr, nc
 
     @ti.func
     def _visit(dist: ti.template(), passable: ti.template(), queue: ti.template(), inb, i, j, jc,
@@ -198,7 +165,7 @@ def _build():
                     while dist[base + r * w + c] > 0:
                         fr = r
                         fc = c
-                        r, c = _step_back(dist, order, base, r, c, h, w)
+                        r, c = prim.step_back(dist, base, order, r, c, h, w)
                         total += ti.cast(values[base + r * w + c], ti.i64)
                     sums[t] = total
                     first[2 * t] = fr
@@ -226,7 +193,7 @@ def _build():
                     while dist[base + r * w + c] > 0:
                         fr = r
                         fc = c
-                        r, c = _step_back(dist, order, base, r, c, h, w)
+                        r, c = prim.step_back(dist, base, order, r, c, h, w)
                         path[base + r * w + c] = ti.cast(1, ti.i8)
                     first[2 * n] = fr
                     first[2 * n + 1] = fc
@@ -604,22 +571,12 @@ def _build():
                         tail += ok
                     if dist[base + g] >= 0:
                         break
-                if dist[base + g] > 0:
-                    # stopping once the goal is reached is safe: every cell one level nearer was
-                    # reached before it, so the trace-back sees the depths of a full BFS
-                    r = gr
-                    c = gc
-                    fr = r
-                    fc = c
-                    while dist[base + r * w + c] > 0:
-                        fr = r
-                        fc = c
-                        if use_rank != 0:
-                            r, c = _step_back_rank(dist, rank, base, r, c, h, w)
-                        else:
-                            r, c = _step_back(dist, order, base, r, c, h, w)
-                    nxt[2 * n] = fr
-                    nxt[2 * n + 1] = fc
+                # stopping once the goal is reached is safe: every cell one level nearer was
+                # reached before it, so the trace-back sees the depths of a full BFS
+                fr, fc = prim.trace_back(dist, base, sr, sc, gr, gc, order, rank, base, use_rank,
+                                         h, w)
+                nxt[2 * n] = fr
+                nxt[2 * n + 1] = fc
 
     @ti.kernel
     def region_merge_k(region: i8, in_range: i8, active: i8, n_agents: ti.i32, hw: ti.i32,

@@ -363,6 +363,17 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return nr, nc
 
     @ti.func
+    def within_limit(off, limit):
+        # a cell stepped off off times is still open under the revisit limit (limit < 0: none)
+        return limit < 0 or off <= limit
+
+    @ti.func
+    def opens(v, off, limit):
+        # a path search may enter a cell known as v and stepped off off times: not a wall (1),
+        # not an agent mark (2), and within the revisit limit
+        return v != 1 and v != 2 and within_limit(off, limit)
+
+    @ti.func
     def plan(known: ti.template(), ka, steps_off: ti.template(), limit, dist: ti.template(), db,
              queue: ti.template(), qb, sr, sc, gr, gc, order: ti.template(), rank: ti.template(),
              rb, use_rank, h, w):
@@ -388,7 +399,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 for k in range(4):
                     j = neighbour(cell, w, k)
                     v = known[ka + j]
-                    if dist[db + j] < 0 and v != 1 and v != 2 and (limit < 0 or steps_off[ka + j] <= limit):
+                    if dist[db + j] < 0 and opens(v, steps_off[ka + j], limit):
                         dist[db + j] = d1
                         queue[qb + tail] = j
                         tail += 1
@@ -399,11 +410,46 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return nr, nc, goal_dist, tail
 
     @ti.func
+    def step_back(dist: ti.template(), db, order: ti.template(), r, c, h, w):
+        # the first neighbour of (r, c), in order (row and column offsets), one step nearer the
+        # search's source; (-1, -1) when none
+        d = dist[db + r * w + c]
+        nr = -1
+        nc = -1
+        for k in ti.static(range(4)):
+            rr = r + order[2 * k]
+            cc = c + order[2 * k + 1]
+            if nr < 0 and 0 <= rr < h and 0 <= cc < w:
+                if dist[db + rr * w + cc] == d - 1:
+                    nr = rr
+                    nc = cc
+        return nr, nc
+
+    @ti.func
+    def step_back_rank(dist: ti.template(), db, rank: ti.template(), rb, r, c, h, w):
+        # the neighbour of (r, c) one step nearer the search's source with the lowest rank
+        # (rank[rb:], a per-run priority); (-1, -1) when none
+        d = dist[db + r * w + c]
+        nr = -1
+        nc = -1
+        best = big
+        for k in ti.static(range(4)):
+            rr = r + ti.static((1, -1, 0, 0)[k])
+            cc = c + ti.static((0, 0, 1, -1)[k])
+            if 0 <= rr < h and 0 <= cc < w:
+                j = rr * w + cc
+                if dist[db + j] == d - 1 and rank[rb + j] < best:
+                    best = rank[rb + j]
+                    nr = rr
+                    nc = cc
+        return nr, nc
+
+    @ti.func
     def trace_back(dist: ti.template(), db, sr, sc, gr, gc, order: ti.template(),
                    rank: ti.template(), rb, use_rank, h, w):
         # the first cell of the path a search from (sr, sc) traces back from the goal (gr, gc):
-        # from each cell the first neighbour one nearer (in order, or the lowest rank) down to
-        # distance 1; (sr, sc) when the goal is unreachable (-1) or the source
+        # from each cell a neighbour one nearer (step_back, or step_back_rank with use_rank)
+        # down to distance 1; (sr, sc) when the goal is unreachable (-1) or the source
         nr = sr
         nc = sc
         r = gr
@@ -411,29 +457,10 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         while dist[db + r * w + c] > 0:
             nr = r
             nc = c
-            d = dist[db + r * w + c]
-            br = -1
-            bc = -1
-            best = 2147483647
-            for k in ti.static(range(4)):
-                rr = r + order[2 * k]
-                cc = c + order[2 * k + 1]
-                if use_rank != 0:
-                    rr = r + ti.static((1, -1, 0, 0)[k])
-                    cc = c + ti.static((0, 0, 1, -1)[k])
-                if 0 <= rr < h and 0 <= cc < w:
-                    j = rr * w + cc
-                    if dist[db + j] == d - 1:
-                        if use_rank != 0:
-                            if rank[rb + j] < best:
-                                best = rank[rb + j]
-                                br = rr
-                                bc = cc
-                        elif br < 0:
-                            br = rr
-                            bc = cc
-            r = br
-            c = bc
+            if use_rank != 0:
+                r, c = step_back_rank(dist, db, rank, rb, r, c, h, w)
+            else:
+                r, c = step_back(dist, db, order, r, c, h, w)
         return nr, nc
 
     @ti.func
@@ -477,7 +504,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                         j = neighbour(cell, w, k)
                         v = known[ka + j]
                         fj = field[fb + j]
-                        if fj >= 0 and v != 1 and v != 2 and (limit < 0 or steps_off[ka + j] <= limit):
+                        if fj >= 0 and opens(v, steps_off[ka + j], limit):
                             dj = dist[db + j]
                             if dj < 0 or d1 < dj:
                                 if dj < 0:
@@ -661,7 +688,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         region_class=region_class, set_region_class=set_region_class,
         is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
         note_dist=note_dist, dist_search=dist_search, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
-        nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
+        nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, step_back=step_back, step_back_rank=step_back_rank,
+        trace_back=trace_back, opens=opens, within_limit=within_limit, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )
