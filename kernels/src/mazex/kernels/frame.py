@@ -107,7 +107,10 @@ class _FrameScratch:
     marks do not). Those only grow while the field is kept (a reset of the counts, or a failure,
     drops it), so the field stays a consistent lower bound of a path's length to that cell, and
     the agent's searches towards it are guided by it (``plan_guided``: the same path as a plain
-    search, reaching about the cells near shortest paths instead of every nearer cell).
+    search, reaching about the cells near shortest paths instead of every nearer cell). A cell
+    that comes to block later (a wall learned, a count over the limit) is set to -1 in the field
+    at once (``unfield``), so a guided search tests the agent marks alone (on the map's mark
+    bitset), not the map and the counts.
     ``field_bucket``: that search's two levels. ``search_counts``: ``SEARCH_COUNTS`` (since the
     scratch was made; :meth:`WholeRun.search_counts`)."""
 
@@ -288,6 +291,14 @@ def _core() -> SimpleNamespace:
                 c.p32[count] = -1
 
     @ti.func
+    def unfield(c: ti.template(), n, a, x):
+        # cell x has come to block on agent a's map (a wall, or over the revisit limit): -1 in
+        # a's goal field when it has one, so a guided search tests agent marks only
+        if ti.static(hasattr(c, "seg_at")):
+            if c.p32[k.seg(c, "frame.field_goal", n) + a] >= 0:
+                c.p32[k.seg(c, "frame.goal_field", n) + a * c.hw + x] = -1
+
+    @ti.func
     def learn(c: ti.template(), n, a, x, v):
         # agent a's map takes value v (not -1) at cell x, logging the word if x was unknown
         ua = (n * c.n_agents + a) * ((c.hw + 63) >> 6)
@@ -297,6 +308,8 @@ def _core() -> SimpleNamespace:
             if c.twos[ua + (x >> 6)] & bit(x) == 0:
                 own_mark(c, n, a, x)
         set_cell(c.known, c.unk, c.twos, (n * c.n_agents + a) * c.hw, ua, x, v)
+        if v == 1:
+            unfield(c, n, a, x)
 
     @ti.func
     def reset_logs(c: ti.template(), n):
@@ -331,7 +344,10 @@ def _core() -> SimpleNamespace:
             while gain != 0:
                 low, j = low_bit(gain)
                 gain ^= low
-                c.known[ka + j] = c.known[kb + j]
+                v = c.known[kb + j]
+                c.known[ka + j] = v
+                if v == 1:
+                    unfield(c, n, a, q * 64 + j)
         return gained
 
     @ti.func
@@ -663,7 +679,7 @@ def _core() -> SimpleNamespace:
             c.active[n] = ti.cast(0, ti.i8)
 
     _BASE["core"] = got = SimpleNamespace(
-        log_word=log_word, learn=learn, marks_of=marks_of, take_word=take_word, catch_up=catch_up,
+        log_word=log_word, learn=learn, unfield=unfield, marks_of=marks_of, take_word=take_word, catch_up=catch_up,
         bits_run=bits_run, tbits_run=tbits_run, region_bits_run=region_bits_run,
         forget_marks=forget_marks, mark=mark, unlist_marks=unlist_marks, reassign_run=reassign_run, ranks_update=ranks_update,
         close_round=close_round)
@@ -694,6 +710,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     core = _core()
     bits_run, tbits_run, region_bits_run = core.bits_run, core.tbits_run, core.region_bits_run
     learn, catch_up, marks_of = core.learn, core.catch_up, core.marks_of
+    unfield = core.unfield
     forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
     mark, unlist_marks = core.mark, core.unlist_marks
     close_round = core.close_round
@@ -804,9 +821,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     # -- the distinct-goals rule: goals held in the group are taken
                     use = 0
                     if c.distinct != 0:
+                        # counted only as far as the group's size: the rule asks no more
                         unknown_count = 0
-                        for q in range(nw):
+                        q = 0
+                        while q < nw and unknown_count < group_size:
                             unknown_count += ti.cast(ti.math.popcnt(c.unk[ua + q] & c.tbits[n * nw + q]), ti.i32)
+                            q += 1
                         if unknown_count >= group_size:
                             use = 1
                         untake_all(c, n)
@@ -1043,6 +1063,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         occupied = talk(c, n, j, j)  # a failed agent has left the maze
                 if occupied == 0 and c.truth[n * hw + nr * w + nc] != 1:
                     c.steps_off[ka + sr * w + sc] += 1
+                    if c.limit >= 0 and c.steps_off[ka + sr * w + sc] > c.limit:
+                        unfield(c, n, i, sr * w + sc)
                     c.pos[pb + 2 * i] = nr
                     c.pos[pb + 2 * i + 1] = nc
                     c.moves[n * n_agents + i] += 1
@@ -1078,7 +1100,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 cell = c.queue[qb + head]
                 head += 1
                 d1 = c.p32[fb + cell] + 1
-                for kn in range(4):
+                for kn in ti.static(range(4)):
                     j = k.neighbour(cell, c.w, kn)
                     if c.p32[fb + j] < 0 and c.known[ka + j] != 1 and \
                             k.within_limit(c.steps_off[ka + j], c.limit):
@@ -1112,7 +1134,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     with_field = 1
             if with_field != 0:
                 nr, nc, _, _ = k.plan_guided(
-                    c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, c.p32,
+                    c.twos, (n * c.n_agents + i) * ((hw + 63) >> 6), c.p32, plan_db, c.queue, qb, c.p32,
                     k.seg(c, "frame.goal_field", n) + i * hw, c.p32, k.seg(c, "frame.field_bucket", n),
                     sr, sc, gr, gc, c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
                 c.p32[k.seg(c, "frame.search_counts", n)] += 1

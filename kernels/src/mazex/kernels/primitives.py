@@ -396,7 +396,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 cell = queue[qb + head]
                 head += 1
                 d1 = dist[db + cell] + 1
-                for k in range(4):
+                for k in ti.static(range(4)):
                     j = neighbour(cell, w, k)
                     v = known[ka + j]
                     if dist[db + j] < 0 and opens(v, steps_off[ka + j], limit):
@@ -464,12 +464,13 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return nr, nc
 
     @ti.func
-    def plan_guided(known: ti.template(), ka, steps_off: ti.template(), limit, dist: ti.template(),
-                    db, queue: ti.template(), qb, field: ti.template(), fb, bucket: ti.template(),
-                    bb, sr, sc, gr, gc, order: ti.template(), rank: ti.template(), rb, use_rank,
-                    h, w):
+    def plan_guided(twos: ti.template(), ua, dist: ti.template(), db, queue: ti.template(), qb,
+                    field: ti.template(), fb, bucket: ti.template(), bb, sr, sc, gr, gc,
+                    order: ti.template(), rank: ti.template(), rb, use_rank, h, w):
         # plan() guided by the goal's field (field[fb:]: distances to the goal on a map where
-        # at least every cell that blocks now blocks, -1 where the goal is out of reach): an A*
+        # at most the cells that block now block, and -1 at every cell that is a wall or over
+        # the revisit limit now, or out of the goal's reach; the agent marks, the one other
+        # block, are the map's mark bitset at twos[ua:]): an A*
         # search by levels of f = distance + field, a consistent lower bound of the path's
         # length, so a cell's distance is final once its f is the level's. It settles every cell
         # of f up to the goal's distance D. A cell one nearer than a cell of a shortest path is on
@@ -500,11 +501,10 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                     now -= 1
                     cell = bucket[bb + now]
                     d1 = dist[db + cell] + 1
-                    for k in range(4):
+                    for k in ti.static(range(4)):
                         j = neighbour(cell, w, k)
-                        v = known[ka + j]
                         fj = field[fb + j]
-                        if fj >= 0 and opens(v, steps_off[ka + j], limit):
+                        if fj >= 0 and twos[ua + (j >> 6)] & bit(j) == 0:
                             dj = dist[db + j]
                             if dj < 0 or d1 < dj:
                                 if dj < 0:
