@@ -78,8 +78,9 @@ class _FrameScratch:
     its region as a bitset (64 cells a word), built at a launch's start and kept by
     ``set_region``: a partitioner's merge reads it instead of rebuilding it every round.
     ``region_class``: per agent, -1, or a class number that only agents holding the very same
-    region share (a merge gives its members a new one, ``k.new_region_class``; ``set_region``
-    resets it): a merge whose members share one changes nothing and is skipped.
+    region share (``set_region`` resets it; after a merge its members join the lowest class one
+    of them still holds, which every agent of that class shares, or a new one,
+    ``k.new_region_class``): a merge whose members share one changes nothing and is skipped.
     ``region_classes``: the numbers given so far.
     ``plan_dist``: the agent steps' path-planning distances, -1 between searches (``plan`` resets
     what it reached).

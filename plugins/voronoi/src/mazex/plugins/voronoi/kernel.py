@@ -67,7 +67,18 @@ class VoronoiKernel(PartitionKernel):
                                     low, j = low_bit(gain)
                                     gain ^= low
                                     k.set_region(c, n, a, q * 64 + j, 1)
-                    cls = k.new_region_class(c, n)
+                    # the members now hold one region, the union. A member that gained a cell
+                    # has lost its class (set_region); one that still has one held the union
+                    # already, and so does every agent of its class: the members join the
+                    # lowest such class (classes merge, and a later group of the same agents is
+                    # skipped), or take a new one when none is left
+                    cls = -1
+                    for t in range(size):
+                        m = k.region_class(c, n, c.p32[lb + t])
+                        if m >= 0 and (cls < 0 or m < cls):
+                            cls = m
+                    if cls < 0:
+                        cls = k.new_region_class(c, n)
                     for t in range(size):
                         k.set_region_class(c, n, c.p32[lb + t], cls)
 
