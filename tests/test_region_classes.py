@@ -11,7 +11,7 @@ round. Both rest on one invariant, checked here at the end of whole runs: equal 
 import numpy as np
 import pytest
 
-from mazex.core import ExperimentConfig, run_batch
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
 
 
 def _classes(loop, batch, agents):
@@ -24,8 +24,6 @@ def _classes(loop, batch, agents):
 @pytest.mark.parametrize("maze,params", [("paper", {}), ("corridors", {"width": 1}), ("rooms", {})])
 @pytest.mark.parametrize("cap", [5, 40, 400])
 def test_agents_of_one_class_hold_one_region(maze, params, cap):
-    from mazex.core import ModelOptions
-
     agents, seeds = 9, [0, 1, 2, 3]
     config = ExperimentConfig(selector="cu-lvp", partitioner="voronoi", agents=agents, size=30,
                               obstacle_prob=0.85, maze_generator=maze, maze_params=params,
