@@ -300,9 +300,15 @@ def _core() -> SimpleNamespace:
                 c.p32[k.seg(c, "frame.goal_field", n) + a * c.hw + x] = -1
 
     @ti.func
+    def agent_words(c: ti.template(), n, a):
+        # where agent a of run n's bitsets (unknown cells, agent marks) start: a's index among
+        # all agents times the 64-cell words of a map
+        return (n * c.n_agents + a) * ((c.hw + 63) >> 6)
+
+    @ti.func
     def learn(c: ti.template(), n, a, x, v):
         # agent a's map takes value v (not -1) at cell x, logging the word if x was unknown
-        ua = (n * c.n_agents + a) * ((c.hw + 63) >> 6)
+        ua = agent_words(c, n, a)
         if c.unk[ua + (x >> 6)] & bit(x) != 0:
             log_word(c, n, a, x >> 6)
         if v == 2:
@@ -394,7 +400,7 @@ def _core() -> SimpleNamespace:
     def mark(c: ti.template(), n, a, x):
         # agent a's map marks an agent at cell x (a mark already there is listed, so nothing
         # changes)
-        if c.twos[(n * c.n_agents + a) * ((c.hw + 63) >> 6) + (x >> 6)] & bit(x) == 0:
+        if c.twos[agent_words(c, n, a) + (x >> 6)] & bit(x) == 0:
             learn(c, n, a, x, 2)
             list_mark(c, n, x)
 
@@ -680,7 +686,8 @@ def _core() -> SimpleNamespace:
             c.active[n] = ti.cast(0, ti.i8)
 
     _BASE["core"] = got = SimpleNamespace(
-        log_word=log_word, learn=learn, unfield=unfield, marks_of=marks_of, take_word=take_word, catch_up=catch_up,
+        log_word=log_word, learn=learn, unfield=unfield, agent_words=agent_words, marks_of=marks_of,
+        take_word=take_word, catch_up=catch_up,
         bits_run=bits_run, tbits_run=tbits_run, region_bits_run=region_bits_run,
         forget_marks=forget_marks, mark=mark, unlist_marks=unlist_marks, reassign_run=reassign_run, ranks_update=ranks_update,
         close_round=close_round)
@@ -711,7 +718,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     core = _core()
     bits_run, tbits_run, region_bits_run = core.bits_run, core.tbits_run, core.region_bits_run
     learn, catch_up, marks_of = core.learn, core.catch_up, core.marks_of
-    unfield = core.unfield
+    unfield, agent_words = core.unfield, core.agent_words
     forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
     mark, unlist_marks = core.mark, core.unlist_marks
     close_round = core.close_round
@@ -1134,8 +1141,9 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if c.guided != 0 and c.p32[k.seg(c, "frame.field_goal", n) + i] == g:
                     with_field = 1
             if with_field != 0:
+                ua = agent_words(c, n, i)
                 nr, nc, _, _ = k.plan_guided(
-                    c.twos, (n * c.n_agents + i) * ((hw + 63) >> 6), c.p32, plan_db, c.queue, qb, c.p32,
+                    c.twos, ua, c.p32, plan_db, c.queue, qb, c.p32,
                     k.seg(c, "frame.goal_field", n) + i * hw, c.p32, k.seg(c, "frame.field_bucket", n),
                     sr, sc, gr, gc, c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
                 c.p32[k.seg(c, "frame.search_counts", n)] += 1

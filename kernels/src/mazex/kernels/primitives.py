@@ -48,6 +48,9 @@ def get() -> SimpleNamespace:
 def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions)
     ti = ensure_init()
     big = 2147483647
+    #: the four neighbours' (row, column) offsets in the order down, up, right, left: the
+    #: trace-backs' order when none is given, and the rank rule's order of ties
+    DOWN_UP_RIGHT_LEFT = (1, 0, -1, 0, 0, 1, 0, -1)
 
     # ---------------------------------------------------------------- named scalars, scratch
     @ti.func
@@ -349,17 +352,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
 
     @ti.func
     def nearer(dist: ti.template(), db, r, c, h, w):
-        # the first neighbour (down, up, right, left) one step nearer the BFS source
-        d = dist[db + r * w + c]
-        nr = -1
-        nc = -1
-        for k in ti.static(range(4)):
-            rr = r + ti.static((1, -1, 0, 0)[k])
-            cc = c + ti.static((0, 0, 1, -1)[k])
-            if nr < 0 and 0 <= rr < h and 0 <= cc < w:
-                if dist[db + rr * w + cc] == d - 1:
-                    nr = rr
-                    nc = cc
+        # step_back in the fixed order down, up, right, left
+        nr, nc = step_back(dist, db, DOWN_UP_RIGHT_LEFT, r, c, h, w)
         return nr, nc
 
     @ti.func
@@ -411,8 +405,9 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
 
     @ti.func
     def step_back(dist: ti.template(), db, order: ti.template(), r, c, h, w):
-        # the first neighbour of (r, c), in order (row and column offsets), one step nearer the
-        # search's source; (-1, -1) when none
+        # the first neighbour of (r, c), in order (row and column offsets: a field read at run
+        # time, or a tuple fixed when the kernel compiles), one step nearer the search's source;
+        # (-1, -1) when none
         d = dist[db + r * w + c]
         nr = -1
         nc = -1
@@ -434,8 +429,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         nc = -1
         best = big
         for k in ti.static(range(4)):
-            rr = r + ti.static((1, -1, 0, 0)[k])
-            cc = c + ti.static((0, 0, 1, -1)[k])
+            rr = r + DOWN_UP_RIGHT_LEFT[2 * k]
+            cc = c + DOWN_UP_RIGHT_LEFT[2 * k + 1]
             if 0 <= rr < h and 0 <= cc < w:
                 j = rr * w + cc
                 if dist[db + j] == d - 1 and rank[rb + j] < best:
