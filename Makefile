@@ -25,8 +25,12 @@ $(STAMP): requirements.lock $(PYPROJECTS)
 run: $(STAMP)
 	$(VENV)/bin/explore run
 
+# the suite runs on up to four cores (pytest-xdist; one test file per worker, longest files first:
+# tests/conftest.py); `make test TEST_WORKERS=0` runs it in this process
+TEST_WORKERS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); [ $$n -gt 4 ] && n=4; echo $$n)
+
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 calibrate: $(STAMP)
 	$(PY) benchmarks/calibrate.py

@@ -3,11 +3,31 @@ import os
 import numpy as np
 import pytest
 
-# one Taichi thread: the kernel variant `make` compiles (tests/test_kernel_protocol.py runs two)
+# one Taichi thread: the variant single runs and sweep workers use (test_kernel_protocol.py runs two)
 os.environ.setdefault("MAZEX_THREADS", "1")
+# Taichi's plain optimisation: the suite checks what runs do, which the advanced one does not change
+# (fast_math is off, so f64 arithmetic is exactly as written), and its kernels compile several times
+# faster (with an empty kernel cache, one process: past CI's 90 minutes before, 22.5 minutes here).
+# tests/test_advanced_opt.py checks that the kernels `make` compiles, with the advanced
+# optimisation, give the same runs.
+os.environ.setdefault("MAZEX_ADVANCED_OPT", "0")
 # every call takes the kernel, so that the tests comparing kernels with their references compare
 # the kernels (tests/test_maze.py checks the Python-first tier of mazex.kernels.tiers itself)
 os.environ.setdefault("MAZEX_PYTHON_FIRST", "0")
+
+
+#: the longest test files (minutes each, mostly subprocesses), run first: `make test` hands whole
+#: files to its workers in this order, so none of them is left for the end on one worker
+LONGEST_FIRST = ("test_readme.py", "test_faults.py", "test_baselines.py", "test_comm_models.py",
+                 "test_robot_failures.py", "test_fused.py", "test_study.py")
+
+
+def pytest_collection_modifyitems(items):
+    def rank(item):
+        name = item.path.name
+        return LONGEST_FIRST.index(name) if name in LONGEST_FIRST else len(LONGEST_FIRST)
+
+    items.sort(key=rank)  # stable: each file keeps its own order
 
 
 @pytest.fixture(scope="session")
