@@ -99,3 +99,23 @@ def test_make_compiles_each_of_the_paper_selectors_once():
     from mazex.core.warm import GROUPS, SELECTORS
 
     assert len(GROUPS) == 2 and sorted(s for g in GROUPS for s in g) == sorted(SELECTORS)
+
+
+def test_a_cache_held_by_another_process_is_not_reported_as_damaged(tmp_path):
+    """Where another process holds the kernel cache's lock as this one exits (sweep workers or
+    parallel tests exiting together), Taichi skips writing this process's kernels and warns that
+    the cache needs cleaning, which it does not: ``explore`` says nothing of it unless verbose."""
+    import os
+    from pathlib import Path
+
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / "ticache.lock").touch()  # held by "another process" for the whole run
+    env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(cache)}
+    exe = str(Path(sys.executable).with_name("explore"))
+    cmd = ["map", "export", "--size", "41", "--seed", "1", "--out", str(tmp_path / "m.map")]
+    quiet = subprocess.run([exe, *cmd], capture_output=True, text=True, env=env, timeout=600)
+    assert quiet.returncode == 0, quiet.stderr
+    assert "Lock" not in quiet.stderr and "cache clean" not in quiet.stderr, quiet.stderr
+    loud = subprocess.run([exe, "-v", *cmd], capture_output=True, text=True, env=env, timeout=600)
+    assert loud.returncode == 0 and "ticache.lock failed" in loud.stderr, loud.stderr

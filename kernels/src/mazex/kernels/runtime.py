@@ -225,6 +225,12 @@ def quick_exit() -> None:
     import gc
 
     if _state["ti"] is not None and _state["pid"] == os.getpid():
+        if os.environ.get("MAZEX_VERBOSE") != "1":
+            # another process writing the cache at the same moment (sweep workers, parallel
+            # tests) holds its lock: Taichi then skips this process's part, warning on stderr
+            # that the cache needs cleaning (it does not; that part compiles again when next
+            # needed), so a command's output would carry two misleading lines
+            _state["ti"].set_logging_level(_state["ti"].ERROR)
         _state["ti"].reset()
         _state["ti"] = None
     gc.freeze()
