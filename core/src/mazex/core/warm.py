@@ -8,8 +8,9 @@ use: each of the paper's six selectors' whole-run kernel (composed with ``broadc
 machine (hedac's about 75 s), in two processes that take about the same time (:data:`GROUPS`).
 They compile the one-thread variant, which single runs (``explore run``) and the study's workers
 use. The test suite compiles its own kernels, with Taichi's plain optimisation (see
-tests/conftest.py), and loads these only to check that they give the same runs. The other combinations (``--partitioner none``, minpos, hungarian,
-geodesic-voronoi, dropout, ...) compile on first use (a note on stderr says so), which keeps a
+tests/conftest.py), and loads these only to check that they give the same runs. The other
+combinations (``--partitioner none``, minpos, hungarian, geodesic-voronoi, dropout, ...) compile
+on first use (a note on stderr says so), which keeps a
 cold ``make run`` under three minutes; so does a batch of several runs in a process with several
 Taichi threads, for its own variant. ``MAZEX_ADVANCED_OPT=0`` compiles several times faster, for
 runs about 20% slower.
