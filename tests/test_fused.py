@@ -63,6 +63,17 @@ def test_fused_runs_equal_numpy_runs(selector, params):
         assert fused == plain, (selector, params, agents, prob)
 
 
+@pytest.mark.parametrize("size,agents,prob,seeds", [(11, 1, 0.15, [25, 32]), (13, 2, 0.5, [36])])
+def test_hedac_whole_runs_where_its_cone_holds_sources_and_walls_of_its_own(size, agents, prob, seeds):
+    # hedac's kernel form computes the full field, when the ball leaves the decision open, on the
+    # cone alone and counts S (every cell of the grid but the unknown ones in the region and not
+    # blocked) only when a source lies in the cone; in these runs a decision turns on S's exact
+    # value (counting only the region's known cells changes each of them)
+    config = ExperimentConfig(selector="hedac", agents=agents, size=size, obstacle_prob=prob)
+    fused, plain = _pair(config, seeds)
+    assert fused == plain
+
+
 def test_fused_on_a_real_map_with_a_start_quirk_off():
     spec = load_map(str(ROOT / "examples" / "maps" / "warehouse.map"))
     for selector in ("cu-lvp", "cu-bso", "cu-mnm", "hedac"):

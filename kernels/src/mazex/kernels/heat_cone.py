@@ -47,8 +47,14 @@ bound on the remaining change of the values settles the answer: the sup-norm con
 or, once the leader is ahead at all, one that weighs every change and value by its distance from
 the targets (targets far from every unknown cell hold tiny values that the first bound cannot
 separate; they used to run to the fixed point, some 75 sweeps). It falls back on the exact values
-where neither can. ``tests/test_fused.py`` checks that whole runs come out identical to the exact
-path's.
+where neither can. That whole computation builds no masked map either: the ball's reach search
+has already found an unknown cell, so it runs on the unpadded grid (every map holds the grid's
+outer ring as walls), reads each cell's masked value from the maps where it needs one, marks the
+cone by a visit stamp, and counts ``S`` over the grid only when a source lies in the cone (with
+none, every value is 0 whatever ``S`` is). A call then costs the cells within ``T - 1`` of the
+targets, not the grid: late in a large run, when the unknown cells are far from most agents, that
+was nearly all of hedac's time. ``tests/test_fused.py`` checks that whole runs come out identical
+to the exact path's.
 """
 
 import os
@@ -350,16 +356,17 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         # than 4 E (64 units here) holds the strictly largest value of the reference.
         hw = h * w
         done = 0
-        # visit stamps: this call's three (the reach search's, each stage's ball). The part's
+        # visit stamps: this call's four (the full computation's cone at st - 3, which _full
+        # reads back from the counter, the reach search's, each stage's ball). The part's
         # counter sits at its last grid entry, which no grid's cells reach (a part serves grids
         # of every size, so a counter at a grid-dependent entry could land on another grid's
         # cell stamps); stamps rise until the counter is reset with the whole part
         ci = mb + ti.static(part_entries - 1)
-        st = seen[ci] + 3
+        st = seen[ci] + 4
         if st >= 1 << 30:
             for x in range(ti.static(part_entries)):
                 seen[mb + x] = 0
-            st = 3
+            st = 4
         seen[ci] = st
         st_r = st - 2
         # reach: an unknown cell connected to the agent's cell through open cells (the
@@ -602,64 +609,155 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         return (se * (1.0 + 1e-9) + 6.0 * g6 * ti.cast(big_t - t + 2, ti.f64) * sv_ * 1.001) * (1.0 + 1e-9)
 
     @ti.func
+    def _open_at(lazy: ti.template(), mb, j, known: ti.template(), kb, blocked: ti.template(),
+                 bb, thr, region: ti.template(), rb):
+        # 1 when cell j is open: the padded masked map's entry, or with lazy the masked value
+        # read from the maps (j on the unpadded grid: a neighbour of an open cell always is)
+        o = 0
+        if ti.static(lazy):
+            o = ti.cast(_mval_in(known, kb, blocked, bb, thr, region, rb, j) <= 0, ti.i32)
+        else:
+            o = ti.cast(mk[mb + j] <= 0, ti.i32)
+        return o
+
+    @ti.func
+    def _cone_join(lazy: ti.template(), mb, st_c, j, d, v, tail):
+        # cell j, open with masked value v, joins the cone at distance d from the targets
+        dist[mb + j] = d
+        queue[mb + tail] = j
+        if ti.static(lazy):
+            seen[mb + j] = st_c
+            mk[mb + j] = ti.cast(v, ti.i8)
+        return tail + 1
+
+    @ti.func
+    def _in_cone(lazy: ti.template(), mb, st_c, j):
+        # 1 when cell j is in the cone: this call's stamp (lazy), or a distance >= 0
+        o = 0
+        if ti.static(lazy):
+            o = ti.cast(seen[mb + j] == st_c, ti.i32)
+        else:
+            o = ti.cast(dist[mb + j] >= 0, ti.i32)
+        return o
+
+    @ti.func
+    def _masked_known_cells(known: ti.template(), kb, blocked: ti.template(), bb, thr,
+                            region: ti.template(), rb, hw):
+        # S: the masked map's known cells, every cell of the grid but the unknown ones in the
+        # region and not blocked (a cell outside the region or blocked is a wall there)
+        n = hw
+        for i in range(hw):
+            if region[rb + i] != 0 and blocked[bb + i] <= thr:
+                n -= ti.cast(known[kb + i] == -1, ti.i32)
+        return n
+
+    @ti.func
+    def _target_row(lazy: ti.template(), mb, sb, st_c, t_s, r, c, zero, s_val, alpha,
+                    known: ti.template(), kb, blocked: ti.template(), bb, thr,
+                    region: ti.template(), rb, h, w):
+        # the lazy form's target row at slot t_s for on-grid target (r, c), as _slot_row
+        # forms it on the padded map (off the grid is closed)
+        cnt = 0
+        nbs = ti.Vector([zero, zero, zero, zero])
+        for k in ti.static(range(4)):
+            rr = r + ti.static((1, -1, 0, 0)[k])
+            cc = c + ti.static((0, 0, 1, -1)[k])
+            if _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w) <= 0:
+                cnt += 1
+                j = rr * w + cc
+                if _in_cone(lazy, mb, st_c, j) != 0 and slot[mb + j] >= 0:
+                    nbs[k] = sb + slot[mb + j]
+        nb0[t_s] = nbs[0]
+        nb1[t_s] = nbs[1]
+        nb2[t_s] = nbs[2]
+        nb3[t_s] = nbs[3]
+        sv[t_s] = ti.select(_mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) == -1,
+                            s_val, 0.0)
+        dv[t_s] = ti.cast(cnt, ti.f64) + alpha
+
+    @ti.func
     def _full(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
               region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
               vals: ti.template(), vb, alpha, big_t, h, w, decide: ti.template()):
-        # heat_one's whole computation (see heat_funcs)
+        # heat_one's whole computation (see heat_funcs). With decide it follows _local, which
+        # found an unknown cell reachable: it then works on the unpadded grid and builds no
+        # masked map (each cell's masked value is read from the maps where needed, the cone
+        # marked by a visit stamp, S counted only when a source lies in the cone), so a call
+        # costs the cells within T - 1 of the targets, not the grid
+        lazy = ti.static(decide)
         hw = h * w
         wp = w + 2
+        ws = wp  # the row stride of the cells' numbering
+        if ti.static(lazy):
+            ws = w
         m1 = hw + n_targets + 1
         for k in range(n_targets):
             vals[vb + k] = 0.0
+        found = 1
+        s_val = 0.0
+        st_c = 0  # the cone's visit stamp (lazy: the one _local left for it)
+        if ti.static(lazy):
+            st_c = seen[mb + ti.static(part_entries - 1)] - 3
+        else:
+            # the padded masked map, S (its known cells), distances reset
+            known_cells = 0
+            for pr in range(h + 2):
+                for pc in range(wp):
+                    v = ti.cast(1, ti.i8)
+                    if pr >= 1 and pr <= h and pc >= 1 and pc <= w:
+                        i = (pr - 1) * w + pc - 1
+                        if region[rb + i] != 0 and blocked[bb + i] <= thr:
+                            v = known[kb + i]
+                        known_cells += ti.cast(v >= 0, ti.i32)
+                    mk[mb + pr * wp + pc] = v
+                    dist[mb + pr * wp + pc] = -1
+            s_val = ti.cast(known_cells, ti.f64)
 
-        # the padded masked map, S (its known cells), distances reset
-        known_cells = 0
-        for pr in range(h + 2):
-            for pc in range(wp):
-                v = ti.cast(1, ti.i8)
-                if pr >= 1 and pr <= h and pc >= 1 and pc <= w:
-                    i = (pr - 1) * w + pc - 1
-                    if region[rb + i] != 0 and blocked[bb + i] <= thr:
-                        v = known[kb + i]
-                    known_cells += ti.cast(v >= 0, ti.i32)
-                mk[mb + pr * wp + pc] = v
-                dist[mb + pr * wp + pc] = -1
-        s_val = ti.cast(known_cells, ti.f64)
-
-        # reach: an unknown cell on the masked map connected to the agent's cell through
-        # open cells (the agent's cell is the start whatever it holds); visited cells are
-        # marked -2, which the cone BFS below treats as unvisited
-        h0 = (hr + 1) * wp + hc + 1
-        found = ti.cast(mk[mb + h0] == -1, ti.i32)
-        dist[mb + h0] = -2
-        queue[mb] = h0
-        head = 0
-        tail = 1
-        while head < tail and found == 0:
-            x = queue[mb + head]
-            head += 1
-            for k in ti.static(range(4)):
-                j = _nb(x, k, wp)
-                t0 = tail
-                tail = _visit(mb, j, -2, tail, ti.cast(dist[mb + j] == -1, ti.i32))
-                found = found | (ti.cast(mk[mb + j] == -1, ti.i32) & (tail - t0))
+            # reach: an unknown cell on the masked map connected to the agent's cell through
+            # open cells (the agent's cell is the start whatever it holds); visited cells are
+            # marked -2, which the cone BFS below treats as unvisited
+            h0 = (hr + 1) * wp + hc + 1
+            found = ti.cast(mk[mb + h0] == -1, ti.i32)
+            dist[mb + h0] = -2
+            queue[mb] = h0
+            head = 0
+            tail = 1
+            while head < tail and found == 0:
+                x = queue[mb + head]
+                head += 1
+                for k in ti.static(range(4)):
+                    j = _nb(x, k, wp)
+                    t0 = tail
+                    tail = _visit(mb, j, -2, tail, ti.cast(dist[mb + j] == -1, ti.i32))
+                    found = found | (ti.cast(mk[mb + j] == -1, ti.i32) & (tail - t0))
 
         if found != 0:
             # backward cone: BFS from the targets through open cells, depth <= T - 1;
             # open targets at 0, then the open neighbours of closed targets at 1
             tail = 0
             for k in range(n_targets):
-                x = _target(targets, tb + 2 * k, h, w, wp)
-                if x >= 0:
-                    tail = _visit(mb, x, 0, tail, ti.cast(dist[mb + x] < 0, ti.i32))
+                r, c, on = _target_rc(targets, tb, k, h, w)
+                if on:
+                    x = (r + 1) * wp + c + 1
+                    if ti.static(lazy):
+                        x = r * w + c
+                    v = _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w)
+                    if v <= 0 and _in_cone(lazy, mb, st_c, x) == 0:
+                        tail = _cone_join(lazy, mb, st_c, x, 0, v, tail)
             if big_t >= 2:
                 for k in range(n_targets):
-                    x = _target(targets, tb + 2 * k, h, w, wp)
-                    if x >= 0 and mk[mb + x] > 0:
+                    r, c, on = _target_rc(targets, tb, k, h, w)
+                    if on and _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) > 0:
                         for kk in ti.static(range(4)):
-                            j = _nb(x, kk, wp)
-                            tail = _visit(mb, j, 1, tail,
-                                          ti.cast(dist[mb + j] < 0, ti.i32))
+                            rr = r + ti.static((1, -1, 0, 0)[kk])
+                            cc = c + ti.static((0, 0, 1, -1)[kk])
+                            v = _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w)
+                            if v <= 0:
+                                j = (rr + 1) * wp + cc + 1
+                                if ti.static(lazy):
+                                    j = rr * w + cc
+                                if _in_cone(lazy, mb, st_c, j) == 0:
+                                    tail = _cone_join(lazy, mb, st_c, j, 1, v, tail)
             head = 0
             while head < tail:
                 x = queue[mb + head]
@@ -667,8 +765,13 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                 d1 = dist[mb + x] + 1
                 if d1 <= big_t - 1:
                     for k in ti.static(range(4)):
-                        j = _nb(x, k, wp)
-                        tail = _visit(mb, j, d1, tail, ti.cast(dist[mb + j] < 0, ti.i32))
+                        j = _nb(x, k, ws)
+                        if ti.static(lazy):
+                            v = _mval_in(known, kb, blocked, bb, thr, region, rb, j)
+                            if v <= 0 and seen[mb + j] != st_c:
+                                tail = _cone_join(lazy, mb, st_c, j, d1, v, tail)
+                        else:
+                            tail = _visit(mb, j, d1, tail, ti.cast(dist[mb + j] < 0, ti.i32))
             cone = tail  # queue[0:cone]: the cone cells
 
             # the list, by one BFS from the sources in the cone through listed cells:
@@ -687,6 +790,10 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                     slot[mb + x] = m
                     cell[sb + m] = x
                     m += 1
+            if ti.static(lazy):
+                if m > 0:  # no source in the cone: every value is 0 whatever S is
+                    s_val = ti.cast(_masked_known_cells(known, kb, blocked, bb, thr, region, rb,
+                                                        hw), ti.f64)
             n_lvl = 0
             max_d = 0  # the largest distance from the targets of a listed cell
             end = 0  # the end of level n_lvl - 1
@@ -704,11 +811,11 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                 cnt = 0
                 nbs = ti.Vector([zero, zero, zero, zero])
                 for k in ti.static(range(4)):
-                    j = _nb(x, k, wp)
-                    # branch-free: a cell outside the cone (dist < 0) has no slot entry
-                    # to trust, so it is read and written back unchanged
+                    j = _nb(x, k, ws)
+                    # branch-free: a cell outside the cone has no slot entry to trust, so it
+                    # is read and written back unchanged
                     d_j = dist[mb + j]
-                    in_cone = ti.cast(d_j >= 0, ti.i32)
+                    in_cone = _in_cone(lazy, mb, st_c, j)
                     sl = slot[mb + j]
                     join = (in_cone & ti.cast(sl < 0, ti.i32)
                             & ti.cast(ds + 1 + d_j <= big_t - 1, ti.i32)
@@ -719,7 +826,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                     m += join
                     listed = in_cone & ti.cast(sl >= 0, ti.i32)
                     nbs[k] = ti.select(listed, sb + sl, zero)
-                    cnt += ti.cast(mk[mb + j] <= 0, ti.i32)
+                    cnt += _open_at(lazy, mb, j, known, kb, blocked, bb, thr, region, rb)
                 nb0[sb + s] = nbs[0]
                 nb1[sb + s] = nbs[1]
                 nb2[sb + s] = nbs[2]
@@ -732,16 +839,22 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             lvl[sb + n_lvl] = m
             # slots H*W..H*W+K-1: the targets' last update; the zero slot, m1 - 1
             for k in range(n_targets):
-                x = _target(targets, tb + 2 * k, h, w, wp)
                 t_s = sb + hw + k
-                nbs, s_t, div = _slot_row(mb, sb, ti.max(x, wp + 1), zero, s_val, alpha,
-                                          wp)
-                nb0[t_s] = nbs[0]
-                nb1[t_s] = nbs[1]
-                nb2[t_s] = nbs[2]
-                nb3[t_s] = nbs[3]
-                sv[t_s] = s_t
-                dv[t_s] = div
+                if ti.static(lazy):
+                    r, c, on = _target_rc(targets, tb, k, h, w)
+                    if on:
+                        _target_row(lazy, mb, sb, st_c, t_s, r, c, zero, s_val, alpha, known, kb,
+                                    blocked, bb, thr, region, rb, h, w)
+                else:
+                    x = _target(targets, tb + 2 * k, h, w, wp)
+                    nbs, s_t, div = _slot_row(mb, sb, ti.max(x, wp + 1), zero, s_val, alpha,
+                                              wp)
+                    nb0[t_s] = nbs[0]
+                    nb1[t_s] = nbs[1]
+                    nb2[t_s] = nbs[2]
+                    nb3[t_s] = nbs[3]
+                    sv[t_s] = s_t
+                    dv[t_s] = div
             ua[zero] = 0.0
             ub[zero] = 0.0
 
