@@ -53,8 +53,8 @@ outer ring as walls), reads each cell's masked value from the maps where it need
 cone by a visit stamp, and counts ``S`` over the grid only when a source lies in the cone (with
 none, every value is 0 whatever ``S`` is). A call then costs the cells within ``T - 1`` of the
 targets, not the grid: late in a large run, when the unknown cells are far from most agents, that
-was nearly all of hedac's time. ``tests/test_fused.py`` checks that whole runs come out identical
-to the exact path's.
+was nearly all of the selector's time. ``tests/test_fused.py`` checks that whole runs come out
+identical to the exact path's.
 """
 
 import os
