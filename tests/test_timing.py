@@ -5,6 +5,7 @@ A process's first batch used to carry the loading of its kernels in ``compute_se
 which corrupted the time figure, the composite index and Copeland."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -119,3 +120,30 @@ def test_a_cache_held_by_another_process_is_not_reported_as_damaged(tmp_path):
     assert "Lock" not in quiet.stderr and "cache clean" not in quiet.stderr, quiet.stderr
     loud = subprocess.run([exe, "-v", *cmd], capture_output=True, text=True, env=env, timeout=600)
     assert loud.returncode == 0 and "ticache.lock failed" in loud.stderr, loud.stderr
+
+
+_FIELD_IDS = r"""
+import sys
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
+first = sys.argv[1]
+if first != "nothing":
+    selector, path = first.split(":")
+    run_batch(ExperimentConfig(selector=selector, agents=2, size=7, obstacle_prob=0.5,
+                               options=ModelOptions(fused=path == "fused")), [0])
+from mazex.kernels.heat_cone import HEAT_SLOT, heat_pool
+print(heat_pool(1, HEAT_SLOT)[1].snode.ptr.id)
+"""
+
+
+def test_the_heat_scratch_has_the_same_field_ids_whatever_a_process_ran_first():
+    # Taichi's kernel cache names a kernel's fields by SNode ids, numbered in the order a process
+    # makes fields: the heat selector's whole-run kernel must get the ids make's warm-up gave it
+    # (its kernel first) in a sweep worker that ran other selectors, or the step path, first;
+    # otherwise every worker compiles it again (minutes a study)
+    ids = set()
+    for first in ("nothing", "nf:fused", "hedac:step", "hedac:fused"):
+        out = subprocess.run([sys.executable, "-c", _FIELD_IDS, first], capture_output=True,
+                             text=True, timeout=300, check=True,
+                             env={**os.environ, "MAZEX_THREADS": "1", "MAZEX_QUIET": "1"})
+        ids.add((first, out.stdout.strip().splitlines()[-1]))
+    assert len({got for _, got in ids}) == 1, sorted(ids)

@@ -995,13 +995,39 @@ def heat_pool(n_parts: int, part_entries: int = HEAT_SLOT):
     ``(heat_one, busy)``, ``busy`` an int32 field with one flag per part (``acquire_part``/
     ``release_part`` in the kernel, or one part per launch when it runs serially). Launches
     that share the pool must not overlap."""
+    _first_trees()
     got = _POOLS.get((n_parts, part_entries))
     if got is None:
         ti = ensure_init()
         heat_one, _ = heat_funcs(n_parts * part_entries, n_parts * part_entries, part_entries)
-        busy = ti.field(ti.i32, shape=n_parts)
+        fb = ti.FieldsBuilder()  # a tree of its own, not the default root (see _first_trees)
+        busy = ti.field(ti.i32)
+        fb.dense(ti.i, n_parts).place(busy)
+        fb.finalize()
         got = _POOLS[(n_parts, part_entries)] = (heat_one, busy)
     return got
+
+
+_FIRST: list = []  # not empty once the process made its first heat scratch (_first_trees)
+
+
+def _first_trees() -> None:
+    """Make the heat scratch a process uses first, always in one order and before any other:
+    the smallest part's pool for this thread mode (one part with one thread, else one a thread,
+    as the whole-run kernels take it), then heat_at's smallest scratch. Taichi's kernel cache
+    keys a kernel by its code, which names the fields it reads by SNode ids, numbered in the
+    order a process makes its fields (after the default root, which ``ensure_init`` makes
+    first). Made as each use came, a sweep worker that had run other selectors (or the step
+    path) first numbered the heat selector's whole-run kernel's fields differently from
+    ``make``'s warm-up, and compiled it again: minutes in every worker of every study."""
+    if _FIRST:
+        return
+    _FIRST.append(True)
+    ensure_init()  # (the thread mode is Taichi's once started)
+    threads = configured_threads() or os.cpu_count() or 1
+    heat_pool(1 if threads == 1 else threads, HEAT_SLOT)
+    with _LOCK:
+        _build(0, 0)
 
 
 def _build(n_grid: int, n_slot: int):
@@ -1096,6 +1122,7 @@ def heat_at(known, blocked, region, here, targets, alpha: float, iterations: int
     reach = np.zeros(n + 1, dtype=np.int8)  # reach[n]: an active grid's 'here' is off the grid
     if n:
         hw = h * w
+        _first_trees()
         with _LOCK:
             launch = _build(n * ((h + 2) * (w + 2) + 1), n * (hw + kk + 1))
             launch(known.reshape(-1), _i8(blocked).reshape(n * hw), _i8(region).reshape(n * hw),

@@ -82,6 +82,13 @@ def ensure_init(threads: int | None = None):
                 if threads is not None:
                     kwargs["cpu_max_num_threads"] = threads
                 ti.init(**kwargs)
+                # the default root of fields, empty, is made now rather than at the first
+                # launch: it takes the first SNode ids, so the fields made later (the heat
+                # scratch, mazex.kernels.heat_cone._first_trees) get the same ids, and their
+                # kernels the same cache keys, in every process whatever it launched first
+                from taichi.lang import impl
+
+                impl.get_runtime().materialize()
                 if _cheap_front_end():
                     _short_source_positions()
                     _remembered_sources()
