@@ -122,6 +122,30 @@ def test_a_cache_held_by_another_process_is_not_reported_as_damaged(tmp_path):
     assert loud.returncode == 0 and "ticache.lock failed" in loud.stderr, loud.stderr
 
 
+def test_a_lock_left_by_a_killed_process_is_cleared(tmp_path):
+    """A process killed while it wrote the kernel cache leaves Taichi's lock file behind, and
+    Taichi never removes it: every later process would load and save nothing (compiling every
+    kernel again). A lock older than runtime.STALE_LOCK_SECONDS is removed at Taichi's start;
+    a fresh one (a live process's, the test above) is left alone."""
+    import os
+    import time
+    from pathlib import Path
+
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    lock = cache / "ticache.lock"
+    lock.touch()
+    old = time.time() - 3600
+    os.utime(lock, (old, old))
+    env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(cache)}
+    exe = str(Path(sys.executable).with_name("explore"))
+    cmd = ["-v", "map", "export", "--size", "41", "--seed", "1", "--out", str(tmp_path / "m.map")]
+    got = subprocess.run([exe, *cmd], capture_output=True, text=True, env=env, timeout=600)
+    assert got.returncode == 0, got.stderr
+    assert "ticache.lock failed" not in got.stderr, got.stderr
+    assert not lock.exists() and list(cache.glob("*.tic")), sorted(p.name for p in cache.iterdir())
+
+
 _FIELD_IDS = r"""
 import sys
 from mazex.core import ExperimentConfig, ModelOptions, run_batch

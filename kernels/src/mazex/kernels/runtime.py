@@ -13,6 +13,7 @@ import io
 import os
 import sys
 import threading
+import time
 
 _lock = threading.Lock()
 _state: dict = {"ti": None, "pid": None, "threads": None}
@@ -33,6 +34,27 @@ def _threads_from_env() -> int | None:
 #: quarter: about as much as the built-in combinations' compiled kernels take (about 1 MB each, per
 #: thread mode), so they pushed each other out and were compiled again (15-90 s each).
 CACHE_LIMIT_MB = 1024
+
+
+#: a kernel cache lock older than this (seconds) was left by a process that died holding it:
+#: Taichi holds it only while it reads or writes the cache's index and files, a second or two
+STALE_LOCK_SECONDS = 120
+
+
+def _clear_stale_cache_lock() -> None:
+    """Remove the kernel cache's lock when a process that was killed while it held it (at its
+    exit, writing what it compiled) left it behind. Taichi never removes such a lock: every
+    later process then warns that the lock failed, loads nothing from the cache and saves
+    nothing to it, so each compiles every kernel again (minutes), until someone cleans it."""
+    from taichi.lang import impl
+
+    folder = os.environ.get("TI_OFFLINE_CACHE_FILE_PATH") or impl.default_cfg().offline_cache_file_path
+    lock = os.path.join(folder, "ticache.lock")
+    try:
+        if time.time() - os.path.getmtime(lock) > STALE_LOCK_SECONDS:
+            os.remove(lock)
+    except OSError:
+        pass  # no lock (the usual case), or another process removed it first
 
 
 def _cache_limit_bytes() -> int:
@@ -69,6 +91,7 @@ def ensure_init(threads: int | None = None):
                     _patch_on_import("taichi.lang.kernel_impl", _no_source_class_check)
                 import taichi as ti
 
+                _clear_stale_cache_lock()
                 if threads is None:
                     threads = _threads_from_env()
                 # fast_math off: f64 arithmetic exactly as written (bit-identical to the numpy
