@@ -652,9 +652,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         return n
 
     @ti.func
-    def _target_row(lazy: ti.template(), mb, sb, st_c, t_s, r, c, zero, s_val, alpha,
-                    known: ti.template(), kb, blocked: ti.template(), bb, thr,
-                    region: ti.template(), rb, h, w):
+    def _target_row(mb, sb, st_c, t_s, r, c, zero, s_val, alpha, known: ti.template(), kb,
+                    blocked: ti.template(), bb, thr, region: ti.template(), rb, h, w):
         # the lazy form's target row at slot t_s for on-grid target (r, c), as _slot_row
         # forms it on the padded map (off the grid is closed)
         cnt = 0
@@ -665,7 +664,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             if _mval(known, kb, blocked, bb, thr, region, rb, rr, cc, h, w) <= 0:
                 cnt += 1
                 j = rr * w + cc
-                if _in_cone(lazy, mb, st_c, j) != 0 and slot[mb + j] >= 0:
+                if seen[mb + j] == st_c and slot[mb + j] >= 0:
                     nbs[k] = sb + slot[mb + j]
         nb0[t_s] = nbs[0]
         nb1[t_s] = nbs[1]
@@ -843,7 +842,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                 if ti.static(lazy):
                     r, c, on = _target_rc(targets, tb, k, h, w)
                     if on:
-                        _target_row(lazy, mb, sb, st_c, t_s, r, c, zero, s_val, alpha, known, kb,
+                        _target_row(mb, sb, st_c, t_s, r, c, zero, s_val, alpha, known, kb,
                                     blocked, bb, thr, region, rb, h, w)
                 else:
                     x = _target(targets, tb + 2 * k, h, w, wp)
@@ -1022,10 +1021,11 @@ def _first_trees() -> None:
     ``make``'s warm-up, and compiled it again: minutes in every worker of every study."""
     if _FIRST:
         return
+    from mazex.kernels.frame import n_threads  # the whole-run kernels' part count
+
     _FIRST.append(True)
     ensure_init()  # (the thread mode is Taichi's once started)
-    threads = configured_threads() or os.cpu_count() or 1
-    heat_pool(1 if threads == 1 else threads, HEAT_SLOT)
+    heat_pool(n_threads(), HEAT_SLOT)
     with _LOCK:
         _build(0, 0)
 
