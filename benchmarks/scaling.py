@@ -17,7 +17,11 @@ thread, a warm kernel cache) stopped at its limit, and prints met or NOT met:
 
 1. a 512 x 512 ``corridors`` maze of width 2, 64 agents, cu-lvp: at most 30 s a run;
 2. the same with hedac: at most 120 s;
-3. 256 agents on a 256 x 256 ``rooms`` map, cu-lvp: at most 60 s.
+3. 256 agents on a 256 x 256 ``rooms`` map, cu-lvp: at most 60 s;
+4. target 2's run with ``stall_rounds=1000`` (``--stall-rounds``, not the paper's rule): under the
+   paper's rules that run never ends (hedac's agents stop finding cells at about 69% coverage and
+   walk on to the round cap), so this is the figure a researcher gets with the stall rule, and it
+   does not make target 2 met.
 """
 
 from __future__ import annotations
@@ -30,10 +34,12 @@ import time
 
 import numpy as np
 
+#: (selector, maze, maze parameters, size, agents, limit in seconds, model options)
 TARGETS = (
-    ("cu-lvp", "corridors", {"width": 2}, 512, 64, 30.0),
-    ("hedac", "corridors", {"width": 2}, 512, 64, 120.0),
-    ("cu-lvp", "rooms", {}, 256, 256, 60.0),
+    ("cu-lvp", "corridors", {"width": 2}, 512, 64, 30.0, {}),
+    ("hedac", "corridors", {"width": 2}, 512, 64, 120.0, {}),
+    ("cu-lvp", "rooms", {}, 256, 256, 60.0, {}),
+    ("hedac", "corridors", {"width": 2}, 512, 64, 120.0, {"stall_rounds": 1000}),
 )
 
 # one run in a fresh process: warm-up (kernel loading: two rounds of the same run), then the timed run
@@ -41,25 +47,27 @@ _ONE_RUN = r"""
 import json, os, resource, sys, time
 os.environ["MAZEX_THREADS"] = "1"
 from mazex.core import ExperimentConfig, ModelOptions, run_batch
-sel, maze, params, size, agents, p = json.loads(sys.argv[1])
+sel, maze, params, size, agents, p, model = json.loads(sys.argv[1])
 def config(**options):
     return ExperimentConfig(selector=sel, agents=agents, size=size, obstacle_prob=p,
                             maze_generator=maze, maze_params=params,
-                            options=ModelOptions(**options))
+                            options=ModelOptions(**{**model, **options}))
 # warm-up: two rounds of the same run load the kernels it uses (some forms size theirs to the grid)
 run_batch(config(round_cap=2), [1])
 cpu, wall = time.process_time(), time.perf_counter()
 row = run_batch(config(), [1])[0]
 print(json.dumps({"cpu": time.process_time() - cpu, "wall": time.perf_counter() - wall,
                   "rounds": row["rounds"], "completed": bool(row["completed"]),
+                  "coverage": row["coverage"],
                   "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
 """
 
 
 def one_run(selector: str, maze: str, params: dict, size: int, agents: int, p: float = 0.85,
-            limit: float | None = None) -> dict | None:
-    """One timed run in a fresh process; ``None`` when it passed ``limit`` seconds."""
-    arg = json.dumps([selector, maze, params, size, agents, p])
+            limit: float | None = None, options: dict | None = None) -> dict | None:
+    """One timed run in a fresh process (``options``: model options); ``None`` when it passed
+    ``limit`` seconds."""
+    arg = json.dumps([selector, maze, params, size, agents, p, options or {}])
     try:
         out = subprocess.run([sys.executable, "-c", _ONE_RUN, arg], capture_output=True, text=True,
                              timeout=None if limit is None else limit + 60, check=True)
@@ -70,18 +78,21 @@ def one_run(selector: str, maze: str, params: dict, size: int, agents: int, p: f
 
 def targets(only: set[int] | None) -> None:
     print("scale targets (one run each, one thread, fresh process, warm kernel cache):")
-    for i, (sel, maze, params, size, agents, limit) in enumerate(TARGETS, 1):
+    for i, (sel, maze, params, size, agents, limit, options) in enumerate(TARGETS, 1):
         if only and i not in only:
             continue
         what = f"{i}. {sel:6s} {maze}{params or ''} {size}x{size}, {agents} agents"
+        if options:
+            what += f", {options} (not the paper's rules)"
         t = time.perf_counter()
-        got = one_run(sel, maze, params, size, agents, limit=limit)
+        got = one_run(sel, maze, params, size, agents, limit=limit, options=options)
         if got is None:
             spent = time.perf_counter() - t
             print(f"  {what}: > {spent:.0f} s (stopped), target {limit:.0f} s: NOT met", flush=True)
         else:
             verdict = "met" if got["wall"] <= limit else "NOT met"
             print(f"  {what}: {got['wall']:.1f} s ({got['rounds']} rounds, "
+                  f"coverage {got['coverage']:.4f}, "
                   f"{1000 * got['cpu'] / got['rounds']:.1f} ms a round, {got['rss_mb']:.0f} MB), "
                   f"target {limit:.0f} s: {verdict}", flush=True)
 

@@ -41,7 +41,8 @@ def configs(draw, selector, max_agents=6):
     options = ModelOptions(view_range=draw(st.integers(1, 3)),
                            revisit_limit=draw(st.sampled_from([None, 0, 2, 4])),
                            stop_when_idle=draw(st.booleans()),
-                           round_cap=draw(st.sampled_from([None, None, 30])))
+                           round_cap=draw(st.sampled_from([None, None, 30])),
+                           stall_rounds=draw(st.sampled_from([None, None, None, 2, 6])))
     return ExperimentConfig(selector=selector, partitioner=draw(st.sampled_from(["voronoi", "none"])),
                             comm="broadcast", comm_params={"range": draw(st.integers(0, 8))},
                             agents=draw(st.integers(1, max_agents)), size=draw(st.integers(5, 17)),
@@ -74,6 +75,9 @@ def check_invariants(config, seeds, factory=None):
             assert r["map_quality"] == 1.0 and r["coverage_curve"][-1] == 1.0
         if config.agents == 1:
             assert r["comm_cost_bits"] == 0
+        stall, curve = config.options.stall_rounds, r["coverage_curve"]
+        if stall is not None:  # no round before the last had the stall rule's stop
+            assert all(curve[i] != curve[i - stall] for i in range(stall, len(curve) - 1))
     return rows
 
 
@@ -97,9 +101,11 @@ def test_generated_mazes_keep_the_invariants(selector, data):
     if not fits(config):
         return
     rows = check_invariants(config, seeds)
-    if config.options.round_cap is None and config.options.view_range >= 2:
+    opts = config.options
+    if opts.round_cap is None and opts.stall_rounds is None and opts.view_range >= 2:
         # generated mazes are explored fully with the paper's sensor range (with range 1 a run
-        # can end idle with cells left: the SPEC's stop rule, not a fault)
+        # can end idle with cells left: the SPEC's stop rule, not a fault; the stall rule ends
+        # runs early by design)
         assert all(r["completed"] for r in rows), [r["seed"] for r in rows if not r["completed"]]
 
 

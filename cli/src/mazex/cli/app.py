@@ -99,6 +99,17 @@ def note(text: str) -> None:
         typer.echo(text, err=True)
 
 
+#: ``--stall-rounds``, of run, sweep and tune
+STALL_HELP = ("end a run, as incomplete, once its known area has not grown for this many rounds "
+              "(not the paper's rule; 0: never, the default)")
+
+
+def check_stall_rounds(stall_rounds: int) -> None:
+    """``--stall-rounds`` is 0 (off) or a round count."""
+    if stall_rounds < 0:
+        raise ExploreError(f"stall rounds must be at least 0 (0: off), got {stall_rounds}")
+
+
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="nothing on stderr but errors (no progress, no notes)")]
 VerboseOpt = Annotated[bool, typer.Option("--verbose", "-v", help="more on stderr: Taichi's banner, kernel loading times")]
 
@@ -243,6 +254,7 @@ def run(
              "(broadcast.range=3), KIND.NAME=VALUE for the run's plugin of that kind (repeatable)")] = None,
     revisit_limit: Annotated[int, typer.Option(help="anti-revisit threshold; -1 switches it off")] = 4,
     round_cap: Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")] = 0,
+    stall_rounds: Annotated[int, typer.Option(help=STALL_HELP)] = 0,
     as_json: Annotated[bool, typer.Option("--json", help="print exactly one JSON object")] = False,
     map_path: Annotated[Optional[str], typer.Option(
         "--map", help="run on a map file (.map MovingAI, .yaml ROS, .txt, .png) instead of a generated maze")] = None,
@@ -293,6 +305,7 @@ def run(
         raise ExploreError(f"view range must be at least 1, got {view_range}")
     if round_cap < 0:
         raise ExploreError(f"round cap must be at least 0, got {round_cap}")
+    check_stall_rounds(stall_rounds)
     from mazex.core.params import split_run_params
 
     registry = default_registry()
@@ -313,7 +326,8 @@ def run(
         faults=faults, faults_params=given["faults"],
         options=ModelOptions(view_range=view_range,
                              revisit_limit=None if revisit_limit < 0 else revisit_limit,
-                             round_cap=round_cap or None, fused=fused is not False),
+                             round_cap=round_cap or None, stall_rounds=stall_rounds or None,
+                             fused=fused is not False),
     )
     factory, spec = None, None
     if map_path is not None:

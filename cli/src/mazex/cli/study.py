@@ -11,7 +11,8 @@ from typing import Annotated, Optional
 
 import typer
 
-from mazex.cli.app import QuietOpt, VerboseOpt, app, quiet, set_output
+from mazex.cli.app import (STALL_HELP, QuietOpt, VerboseOpt, app, check_stall_rounds, quiet,
+                           set_output)
 from mazex.core import ExploreError, PluginError
 
 PAPER_SELECTORS = "nf,cu-mnm,cu-jgr,cu-bso,hedac,cu-lvp"
@@ -50,7 +51,7 @@ def _installed_paper_selectors() -> str:
 
 
 def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
-          map_path=None, revisit_limit=4, round_cap=0, maze="paper", faults="none"):
+          map_path=None, revisit_limit=4, round_cap=0, maze="paper", faults="none", stall_rounds=0):
     """The :class:`SweepSpec`; with ``map_path`` the map is loaded (and checked) now, before any
     work, and ``--size`` is not used."""
     from mazex.core.study.plan import SweepSpec
@@ -58,6 +59,7 @@ def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, 
     from mazex.core.limits import REPS_MAX, check_range
 
     check_range("reps", reps, 1, REPS_MAX)
+    check_stall_rounds(stall_rounds)
     if map_path is not None:
         from mazex.core.maps import load_map
 
@@ -72,7 +74,7 @@ def _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, 
         partitioner=partitioner, comm=comm, faults=faults, view_range=view_range,
         params=split_params(param),
         map=map_path, revisit_limit=None if revisit_limit < 0 else revisit_limit,
-        round_cap=round_cap or None, maze=maze)
+        round_cap=round_cap or None, stall_rounds=stall_rounds or None, maze=maze)
 
 
 def _check_out(out: Path) -> None:
@@ -101,6 +103,7 @@ WorkersOpt = Annotated[int, typer.Option(help="local worker processes (0: one pe
 ChunkOpt = Annotated[int, typer.Option(help="reps per chunk (0: automatic); results do not depend on it")]
 RevisitOpt = Annotated[int, typer.Option(help="anti-revisit threshold; -1 switches it off")]
 RoundCapOpt = Annotated[int, typer.Option(help="round cap; 0 means 10*rows*cols")]
+StallOpt = Annotated[int, typer.Option(help=STALL_HELP)]
 SizesOpt = Annotated[str, typer.Option(
     help="maze sizes N, comma-separated; N gives a 2*(N//2)+1 square grid (30: 31x31)")]
 MetricsOpt = Annotated[str, typer.Option(
@@ -143,6 +146,7 @@ def sweep(
     param: ParamOpt = None,
     revisit_limit: RevisitOpt = 4,
     round_cap: RoundCapOpt = 0,
+    stall_rounds: StallOpt = 0,
     executor: ExecutorOpt = "local",
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = 0,
@@ -160,7 +164,7 @@ def sweep(
 
     _check_out(out)
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
-                 map_path, revisit_limit, round_cap, maze, faults)
+                 map_path, revisit_limit, round_cap, maze, faults, stall_rounds)
     _report_failures(run_sweep(spec, out, executor=executor, workers=workers, scheduler=scheduler,
                                chunk=chunk, run_timeout=run_timeout, **_progress()))
 
@@ -209,6 +213,7 @@ def tune(
     view_range: ViewOpt = 2,
     revisit_limit: RevisitOpt = 4,
     round_cap: RoundCapOpt = 0,
+    stall_rounds: StallOpt = 0,
     executor: ExecutorOpt = "local",
     scheduler: SchedulerOpt = None,
     workers: WorkersOpt = 0,
@@ -233,7 +238,7 @@ def tune(
     if not param:
         raise ExploreError("tune needs --param NAME=V1,V2,... (the candidate values)")
     spec = _spec(selector, partitioner, comm, agents, size, obstacle_prob, reps, seed, view_range, param,
-                 map_path, revisit_limit, round_cap, maze, faults)
+                 map_path, revisit_limit, round_cap, maze, faults, stall_rounds)
     from mazex.core.study.stats import check_metrics
 
     result = run_tune(spec, out, executor=executor, workers=workers, scheduler=scheduler, chunk=chunk,

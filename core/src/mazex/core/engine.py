@@ -62,6 +62,12 @@ class ModelOptions:
     :param revisit_limit: anti-revisit threshold (SPEC 4.1); ``None`` switches the rule off.
     :param round_cap: rounds before a run is stopped as incomplete; ``None`` is ``10*rows*cols``.
     :param stop_when_idle: end frontier runs after a round in which no agent moved (SPEC 4).
+    :param stall_rounds: end a run, as incomplete, at the end of a round after which the central
+        map has known no more of the target area than it did ``stall_rounds`` rounds before (so
+        not before round ``stall_rounds + 1``); ``None``: never, the paper's rule (a run ends
+        complete, idle, or at the round cap). Not in the paper: agents can stop finding anything
+        for good and yet keep moving (a selector that sees nothing beyond a fixed reach), and
+        such a run otherwise goes on to the round cap.
     :param start_reselect: in the first goal pick every group member not yet served re-selects,
         even if it already holds an unknown goal, and only served members' goals are withheld by the
         distinct-goals rule (the reference's behaviour; with distinct goals an agent thus ends its
@@ -80,6 +86,7 @@ class ModelOptions:
     revisit_limit: int | None = 4
     round_cap: int | None = None
     stop_when_idle: bool = True
+    stall_rounds: int | None = None
     start_reselect: bool = True
     fused: bool = True
 
@@ -445,6 +452,7 @@ class Engine:
                           reset_stuck=rules["reset_stuck"], order=rules["order"],
                           prank=rules["rank"], union=bool(self.selector.region_union),
                           stop_when_idle=self.options.stop_when_idle, round_cap=self.round_cap,
+                          stall_rounds=self.options.stall_rounds,
                           seeds=self.seeds, idle_limit=self.selector.idle_round_limit,
                           distinct=bool(self.selector.distinct_goals),
                           always=bool(self.selector.reselect_every_round),
@@ -637,6 +645,10 @@ class Engine:
         s.coverage.append(np.where(act, cov, np.nan))
         s.completed |= full
         stop = full.copy()
+        stall = self.options.stall_rounds
+        if stall is not None and len(s.coverage) > stall:
+            # every active run has run len(s.coverage) rounds; equal shares, equal counts
+            stop |= act & (s.coverage[-1] == s.coverage[-1 - stall])
         limit = self.selector.idle_round_limit
         if limit is None:
             if self.options.stop_when_idle:

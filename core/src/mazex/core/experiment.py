@@ -33,7 +33,7 @@ class ExperimentConfig:
     :param comm_params: communication model parameters.
     :param faults: fault model name (``none``: no robot fails).
     :param faults_params: fault model parameters.
-    :param options: model quirks (view range, anti-revisit, round cap).
+    :param options: model quirks (view range, anti-revisit, round cap, stall rule).
     :param maze: the ``paper`` generator's quirks.
     :param maze_generator: the maze generator plugin (``--maze``): ``paper`` (the SPEC's),
         ``corridors``, ``rooms``, ``random`` or a third party's.
@@ -81,6 +81,9 @@ def validate(config: ExperimentConfig, registry: Registry | None = None, custom_
         raise ExploreError(f"revisit limit must be in [0, {INT32_MAX}], got {config.options.revisit_limit}")
     if config.options.round_cap is not None and not 1 <= config.options.round_cap <= INT32_MAX:
         raise ExploreError(f"round cap must be in [1, {INT32_MAX}], got {config.options.round_cap}")
+    stall = config.options.stall_rounds
+    if stall is not None and not 1 <= stall <= INT32_MAX:
+        raise ExploreError(f"stall rounds must be in [1, {INT32_MAX}], got {stall}")
     if not custom_maze:
         rows, cols = grid_shape(config.size)
         interior = (rows - 2) * (cols - 2)
@@ -128,11 +131,11 @@ _loaded: set[tuple] = set()
 
 def _load_key(config: ExperimentConfig, plugins: tuple, shape: tuple, hooks: tuple) -> tuple:
     """What decides which kernels a batch compiles or loads: the plugin classes and their
-    parameters, the agent count, the grid shape, the model options but the round cap, and
-    whether per-step or per-round callbacks force the step-by-step loop. Not the seeds, the
-    round cap or the grid's contents."""
+    parameters, the agent count, the grid shape, the model options but the run's end rules (the
+    round cap, the stall rule), and whether per-step or per-round callbacks force the
+    step-by-step loop. Not the seeds, the end rules or the grid's contents."""
     params = tuple(repr(sorted(p.params.items())) for p in plugins)
-    options = replace(config.options, round_cap=None)
+    options = replace(config.options, round_cap=None, stall_rounds=None)
     return (tuple(type(p) for p in plugins), params, config.agents, shape, options, config.maze,
             hooks)
 
@@ -183,7 +186,7 @@ def load_kernels(config: ExperimentConfig, seed: int, registry: Registry | None 
     if key in _loaded:
         return 0.0
     t0 = time.perf_counter()
-    one_round = replace(config, options=replace(config.options, round_cap=1))
+    one_round = replace(config, options=replace(config.options, round_cap=1, stall_rounds=None))
     _run(one_round, [seed], registry, maze_factory,
          on_step=(lambda *a: None) if on_step else None,
          on_round=(lambda *a: None) if on_round else None)

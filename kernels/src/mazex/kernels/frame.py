@@ -52,7 +52,7 @@ _EXCLUSIVE_LOCK = threading.Lock()
 FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "keep_central",
               "limit", "reset_stuck", "use_prank", "union", "stop_when_idle", "round_cap",
               "curve_cap", "set_table", "idle_limit", "do_start", "start_reselect", "n_agents",
-              "h", "w", "guided", "field_payback")
+              "h", "w", "guided", "field_payback", "stall_rounds")
 
 # guided path searches (see _FrameScratch): whole goal-mode runs on grids of at least
 # GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
@@ -660,7 +660,7 @@ def _core() -> SimpleNamespace:
     def close_round(c: ti.template(), n):
         # the round's count, the coverage curve, and whether the run ends: complete, idle (at
         # idle_limit rounds without movement, or with stop_when_idle after one when the limit
-        # is -1) or at the round cap
+        # is -1), at the round cap, or (stall_rounds > 0) stalled
         c.rounds[n] += 1
         if c.moved[n] == 0:
             c.idle[n] += 1
@@ -682,6 +682,12 @@ def _core() -> SimpleNamespace:
                 stop = 1  # every agent has failed: incomplete
         if c.rounds[n] >= c.round_cap:
             stop = 1
+        if c.stall_rounds > 0 and c.rounds[n] > c.stall_rounds:
+            # the known count has not grown since stall_rounds rounds ago (the curve holds
+            # every round: a whole-run launch begins at a run's start)
+            if c.curve[n * c.curve_cap + c.rounds[n] - 1 - c.stall_rounds] == c.curve[
+                    n * c.curve_cap + c.rounds[n] - 1]:
+                stop = 1
         if stop != 0:
             c.active[n] = ti.cast(0, ti.i8)
 
@@ -1415,6 +1421,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 union = ints[ti.static(fi("union"))]
                 stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
                 round_cap = ints[ti.static(fi("round_cap"))]
+                stall_rounds = ints[ti.static(fi("stall_rounds"))]
                 curve_cap = ints[ti.static(fi("curve_cap"))]
                 set_table = ints[ti.static(fi("set_table"))]
                 idle_limit = ints[ti.static(fi("idle_limit"))]
@@ -1430,7 +1437,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, union=union, stop_when_idle=stop_when_idle,
-                    round_cap=round_cap, curve_cap=curve_cap, set_table=set_table,
+                    round_cap=round_cap, stall_rounds=stall_rounds, curve_cap=curve_cap,
+                    set_table=set_table,
                     idle_limit=idle_limit, do_start=do_start, start_reselect=start_reselect,
                     n_agents=n_agents, h=h, w=w, known=known,
                     central=central, truth=truth, region=region, owner=owner, target=target,
@@ -1511,6 +1519,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 union = ints[ti.static(fi("union"))]
                 stop_when_idle = ints[ti.static(fi("stop_when_idle"))]
                 round_cap = ints[ti.static(fi("round_cap"))]
+                stall_rounds = ints[ti.static(fi("stall_rounds"))]
                 curve_cap = ints[ti.static(fi("curve_cap"))]
                 set_table = ints[ti.static(fi("set_table"))]
                 idle_limit = ints[ti.static(fi("idle_limit"))]
@@ -1522,7 +1531,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 whole_move_run(context(
                     use_rank=use_rank, view_range=view_range, limit=limit,
                     reset_stuck=reset_stuck, union=union, stop_when_idle=stop_when_idle,
-                    round_cap=round_cap, curve_cap=curve_cap, set_table=set_table,
+                    round_cap=round_cap, stall_rounds=stall_rounds, curve_cap=curve_cap,
+                    set_table=set_table,
                     idle_limit=idle_limit, do_start=do_start, start_reselect=start_reselect,
                     n_agents=n_agents, h=h, w=w, known=known,
                     central=central, truth=truth, region=region, owner=owner, target=target,
@@ -1864,7 +1874,7 @@ class WholeRun(_Part):
 
     def __call__(self, s, target: np.ndarray, target_cells: np.ndarray, rank, *, limit,
                  reset_stuck, order, prank, union: bool, stop_when_idle: bool, round_cap: int,
-                 seeds,
+                 seeds, stall_rounds: int | None = None,
                  idle_limit=None, distinct: bool = False, always: bool = False,
                  keep_central: bool = False, start: bool = False,
                  start_reselect: bool = False) -> np.ndarray:
@@ -1873,7 +1883,8 @@ class WholeRun(_Part):
         ``None`` for row-major ties; ``prank`` ``(B, H, W)`` per-run path priorities or ``None``;
         ``seeds`` ``(B,)`` the run seeds (their random streams); ``idle_limit``: end a run at
         that many rounds without movement (``None``: the
-        ``stop_when_idle`` rule). With ``start``, the runs begin from the engine's initial
+        ``stop_when_idle`` rule); ``stall_rounds``: end a run once its known count is that of
+        ``stall_rounds`` rounds before (``None``: never). With ``start``, the runs begin from the engine's initial
         state: the launch does :meth:`~mazex.core.engine.Engine.start` first (and the first
         goal pick, with ``start_reselect``), and fills ``rank``."""
         b, a, h, w = self.shape
@@ -1887,7 +1898,8 @@ class WholeRun(_Part):
             always=int(always), keep_central=int(keep_central),
             limit=-1 if limit is None else int(limit), reset_stuck=int(reset_stuck),
             use_prank=int(prank is not None), union=int(union), stop_when_idle=int(stop_when_idle),
-            round_cap=int(round_cap), curve_cap=self.cap, set_table=self.ranks.table,
+            round_cap=int(round_cap), stall_rounds=int(stall_rounds or 0), curve_cap=self.cap,
+            set_table=self.ranks.table,
             idle_limit=-1 if idle_limit is None else int(idle_limit), do_start=int(start),
             start_reselect=int(start_reselect)))
         state = (s.known.reshape(-1), s.central.reshape(-1), _flat(s.truth, np.int8),

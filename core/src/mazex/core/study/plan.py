@@ -191,6 +191,7 @@ class Base:
     map_digest: str | None = None
     revisit_limit: int | None = 4
     round_cap: int | None = None
+    stall_rounds: int | None = None
 
     def as_dict(self) -> dict:
         out = {"seed": self.seed, "view_range": self.view_range}
@@ -201,12 +202,14 @@ class Base:
             out["revisit_limit"] = self.revisit_limit
         if self.round_cap is not None:
             out["round_cap"] = self.round_cap
+        if self.stall_rounds is not None:
+            out["stall_rounds"] = self.stall_rounds
         return out
 
     def options(self) -> ModelOptions:
         """The runs' model options."""
         return ModelOptions(view_range=self.view_range, revisit_limit=self.revisit_limit,
-                            round_cap=self.round_cap)
+                            round_cap=self.round_cap, stall_rounds=self.stall_rounds)
 
 
 def grid_digest(grid) -> str:
@@ -232,7 +235,9 @@ class SweepSpec:
     :param label_params: name every variant by its parameters (``cu-lvp[lambda=0.3]``) even when a
         selector has only one variant (used by ``tune``).
     :param revisit_limit: the anti-revisit threshold (``None``: off); :param round_cap: the round
-        cap (``None``: ``10 * rows * cols``); both as in :class:`mazex.core.ModelOptions`.
+        cap (``None``: ``10 * rows * cols``); :param stall_rounds: end a run once its known area
+        has not grown for that many rounds (``None``: never); all as in
+        :class:`mazex.core.ModelOptions`.
     :param map: a map file (see :func:`mazex.core.maps.load_map`) that every run uses instead of a
         generated maze. ``sizes`` is then not used (the cells' size is the map's
         ``max(rows, cols)``) and ``obstacle_probs`` must be the default or one value (the default
@@ -255,12 +260,13 @@ class SweepSpec:
     map: str | None = None
     revisit_limit: int | None = 4
     round_cap: int | None = None
+    stall_rounds: int | None = None
 
     @property
     def base(self) -> Base:
         """The shared settings without the map's identity (see :attr:`Plan.base`)."""
         return Base(self.seed, self.view_range, revisit_limit=self.revisit_limit,
-                    round_cap=self.round_cap)
+                    round_cap=self.round_cap, stall_rounds=self.stall_rounds)
 
 
 @dataclass
@@ -321,7 +327,8 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
     for p in spec.obstacle_probs:
         if not (0.0 <= p <= 1.0) or math.isnan(p):
             raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")
-    quirks = dict(revisit_limit=spec.revisit_limit, round_cap=spec.round_cap)
+    quirks = dict(revisit_limit=spec.revisit_limit, round_cap=spec.round_cap,
+                  stall_rounds=spec.stall_rounds)
     if map_spec is None:
         base = Base(spec.seed, spec.view_range, **quirks)
     else:

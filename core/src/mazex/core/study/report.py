@@ -154,12 +154,12 @@ def _maze_of(row) -> dict:
 
 
 def _quirks(dataset: Path | None) -> dict:
-    """The sweep's non-default model options (``revisit_limit``, ``round_cap``) from its
-    ``_sweep.json``, for re-running a run of it."""
+    """The sweep's non-default model options (``revisit_limit``, ``round_cap``,
+    ``stall_rounds``) from its ``_sweep.json``, for re-running a run of it."""
     from mazex.core.study.store import read_manifest
 
     base = read_manifest(dataset).get("base", {}) if dataset is not None else {}
-    return {k: base[k] for k in ("revisit_limit", "round_cap") if k in base}
+    return {k: base[k] for k in ("revisit_limit", "round_cap", "stall_rounds") if k in base}
 
 
 def animations(df: pd.DataFrame, methods: list[str], out: Path,
