@@ -274,7 +274,7 @@ def test_ctrl_c_in_a_run_is_one_line_and_exit_130(monkeypatch):
 
 
 def test_quiet_silences_the_compile_note(monkeypatch):
-    # the note comes from a timer below the CLI, when a first launch takes over three seconds
+    # the note comes from a timer below the CLI, when a first launch takes over 12 seconds
     # (compiling, or a loaded machine); --quiet must silence it in this process and its workers
     from mazex.cli.app import set_output
     from mazex.kernels import frame

@@ -1624,15 +1624,21 @@ def set_table_size(cells: int) -> int:
     return size
 
 
+#: seconds a first launch may take before the note says it is compiling: loading a cached
+#: whole-run kernel took up to 5.5 s on a slow day (Taichi traces the Python again, then turns the
+#: cached LLVM IR into machine code), compiling one 15 s or more
+COMPILE_NOTE_SECONDS = 12.0
+
+
 def _first_launch(launcher, args, what: str, forms: dict) -> None:
-    """Launch ``launcher`` for the first time in this process; if it is still busy after three
-    seconds (loading from Taichi's cache takes about one; compiling takes tens), say on stderr
-    that it is compiling, unless ``MAZEX_QUIET=1`` (``explore --quiet``)."""
+    """Launch ``launcher`` for the first time in this process; if it is still busy after
+    :data:`COMPILE_NOTE_SECONDS` (longer than loading it from Taichi's cache takes), say on
+    stderr that it is compiling, unless ``MAZEX_QUIET=1`` (``explore --quiet``)."""
     if launcher.fast is not None:
         launcher(*args)
         return
     names = ", ".join(f"{role} '{_name(f)}'" for role, f in forms.items())
-    timer = threading.Timer(3.0, lambda: print(
+    timer = threading.Timer(COMPILE_NOTE_SECONDS, lambda: print(
         f"note: compiling the {what} kernel for {names} (once; Taichi caches it for later runs)",
         file=sys.stderr, flush=True))
     timer.daemon = True
