@@ -30,6 +30,18 @@ def pytest_collection_modifyitems(items):
     items.sort(key=rank)  # stable: each file keeps its own order
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_sessionfinish(session, exitstatus):
+    # write the kernel cache now, before pytest-xdist hears that this worker is done: it kills a
+    # worker still running ten seconds after that, and Taichi's own write at the interpreter's
+    # exit, of every kernel the worker compiled, can take longer (killed in it, a worker of
+    # `make test` left the cache's lock behind: for two minutes every process loaded and saved
+    # nothing)
+    from mazex.kernels import runtime
+
+    runtime.stop(quiet=True)
+
+
 @pytest.fixture(scope="session")
 def registry():
     from mazex.core import default_registry

@@ -146,6 +146,30 @@ def test_a_lock_left_by_a_killed_process_is_cleared(tmp_path):
     assert not lock.exists() and list(cache.glob("*.tic")), sorted(p.name for p in cache.iterdir())
 
 
+_STOP_THEN_DIE = r"""
+import os, sys
+from mazex.core import ExperimentConfig, ModelOptions, run_batch
+from mazex.kernels import runtime
+run_batch(ExperimentConfig(selector="nf", agents=2, size=7, options=ModelOptions(fused=False)), [0])
+runtime.stop(quiet=True)
+print(len([f for f in os.listdir(sys.argv[1]) if f.endswith(".tic")]), flush=True)
+os._exit(0)  # no interpreter exit: what is not written by now is lost
+"""
+
+
+def test_stopping_taichi_writes_the_kernel_cache_before_the_process_exits(tmp_path):
+    """``runtime.stop()`` writes the cache at once; tests/conftest.py calls it when a pytest
+    session ends, because pytest-xdist kills a worker still busy ten seconds later, and one
+    killed in Taichi's own write at exit left the cache's lock behind."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    env = {**os.environ, "TI_OFFLINE_CACHE_FILE_PATH": str(cache), "MAZEX_PYTHON_FIRST": "0"}
+    out = subprocess.run([sys.executable, "-c", _STOP_THEN_DIE, str(cache)], capture_output=True,
+                         text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr
+    assert int(out.stdout.split()[-1]) > 0 and not (cache / "ticache.lock").exists()
+
+
 _FIELD_IDS = r"""
 import sys
 from mazex.core import ExperimentConfig, ModelOptions, run_batch

@@ -254,13 +254,23 @@ def quick_exit() -> None:
     """
     import gc
 
+    stop(quiet=os.environ.get("MAZEX_VERBOSE") != "1")
+    gc.freeze()
+
+
+def stop(quiet: bool = False) -> None:
+    """Stop Taichi now (``ti.reset()``), which writes what its offline cache learnt; a later
+    kernel starts it again. Taichi would do it while the interpreter tears down, but a process
+    that is killed while it writes (``pytest-xdist`` kills a worker still running ten seconds
+    after its session ended, and writing a worker's kernels can take longer) leaves the cache's
+    lock behind (:func:`_clear_stale_cache_lock`) and its kernels unsaved.
+
+    :param quiet: hide Taichi's warning that the cache's lock failed: another process writing
+        the cache at the same moment (sweep workers, parallel tests) holds it, and Taichi then
+        skips this process's part, saying the cache needs cleaning (it does not; that part
+        compiles again when next needed), two misleading lines in a command's output."""
     if _state["ti"] is not None and _state["pid"] == os.getpid():
-        if os.environ.get("MAZEX_VERBOSE") != "1":
-            # another process writing the cache at the same moment (sweep workers, parallel
-            # tests) holds its lock: Taichi then skips this process's part, warning on stderr
-            # that the cache needs cleaning (it does not; that part compiles again when next
-            # needed), so a command's output would carry two misleading lines
+        if quiet:
             _state["ti"].set_logging_level(_state["ti"].ERROR)
         _state["ti"].reset()
         _state["ti"] = None
-    gc.freeze()
