@@ -67,8 +67,10 @@ def test_impossible_stall_counts_are_refused():
     with pytest.raises(ExploreError, match="stall rounds"):
         run_batch(_config("nf", 2, 0.85, stall_rounds=0), [0])
     r = CliRunner().invoke(app, ["run", "--stall-rounds", "-1"])
-    assert r.exit_code == 2 and "stall rounds must be at least 0" in r.output
+    assert r.exit_code == 2 and "stall rounds must be in [0, 2147483647] (0: off)" in r.output
     assert "Traceback" not in r.output
+    r = CliRunner().invoke(app, ["sweep", "--out", "never-made", "--stall-rounds", "3000000000"])
+    assert r.exit_code == 2 and "stall rounds must be in" in r.output
 
 
 def test_the_cli_takes_the_stall_rule():

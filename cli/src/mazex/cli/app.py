@@ -106,8 +106,10 @@ STALL_HELP = ("end a run, as incomplete, once its known area has not grown for t
 
 def check_stall_rounds(stall_rounds: int) -> None:
     """``--stall-rounds`` is 0 (off) or a round count."""
-    if stall_rounds < 0:
-        raise ExploreError(f"stall rounds must be at least 0 (0: off), got {stall_rounds}")
+    from mazex.core.limits import INT32_MAX
+
+    if not 0 <= stall_rounds <= INT32_MAX:
+        raise ExploreError(f"stall rounds must be in [0, {INT32_MAX}] (0: off), got {stall_rounds}")
 
 
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="nothing on stderr but errors (no progress, no notes)")]
