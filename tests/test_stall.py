@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 
 from mazex.cli.app import app
 from mazex.core import ExperimentConfig, ExploreError, ModelOptions, run_batch
+from test_fused import _pair
 
 SEEDS = [1, 2, 5, 9]
 
@@ -49,12 +50,9 @@ def test_a_run_stops_at_the_first_round_its_known_area_is_that_of_k_rounds_befor
 def test_some_runs_stall_and_both_paths_agree_on_them():
     # the test above checks something: these runs do stall, and the fused kernels and the step
     # path give the same rows
-    fused = run_batch(_config("cu-lvp", 4, 0.15, stall_rounds=1), SEEDS)
-    plain = run_batch(_config("cu-lvp", 4, 0.15, stall_rounds=1, fused=False), SEEDS)
+    fused, plain = _pair(_config("cu-lvp", 4, 0.15, stall_rounds=1), SEEDS)
     assert any(not r["completed"] for r in fused)
-    strip = lambda rows: [{k: v for k, v in r.items() if "seconds" not in k and k != "exploration_time"}
-                          for r in rows]
-    assert strip(fused) == strip(plain)
+    assert fused == plain
 
 
 def test_the_stall_rule_is_off_by_default():
@@ -78,10 +76,9 @@ def test_the_cli_takes_the_stall_rule():
             "0.15", "--seed", "1", "--json"]
     free = json.loads(CliRunner().invoke(app, args).stdout)
     stalled = json.loads(CliRunner().invoke(app, args + ["--stall-rounds", "1"]).stdout)
-    stop = _stall_round(free["coverage_curve"], 1) if "coverage_curve" in free else None
-    assert stalled["rounds"] <= free["rounds"]
-    if stop is not None and stop < free["rounds"]:
-        assert stalled["rounds"] == stop
+    stop = _stall_round(free["coverage_curve"], 1)
+    assert stop is not None and stop < free["rounds"]  # this run stalls before its end
+    assert stalled["rounds"] == stop and not stalled["completed"]
 
 
 def test_a_sweep_records_its_stall_rule_and_keeps_it(tmp_path):

@@ -127,7 +127,6 @@ def test_a_lock_left_by_a_killed_process_is_cleared(tmp_path):
     Taichi never removes it: every later process would load and save nothing (compiling every
     kernel again). A lock older than runtime.STALE_LOCK_SECONDS is removed at Taichi's start;
     a fresh one (a live process's, the test above) is left alone."""
-    import os
     import time
     from pathlib import Path
 

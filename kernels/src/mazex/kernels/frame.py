@@ -1890,8 +1890,8 @@ class WholeRun(_Part):
         ``seeds`` ``(B,)`` the run seeds (their random streams); ``idle_limit``: end a run at
         that many rounds without movement (``None``: the
         ``stop_when_idle`` rule); ``stall_rounds``: end a run once its known count is that of
-        ``stall_rounds`` rounds before (``None``: never). With ``start``, the runs begin from the engine's initial
-        state: the launch does :meth:`~mazex.core.engine.Engine.start` first (and the first
+        ``stall_rounds`` rounds before (``None``: never). With ``start``, the runs begin from
+        the engine's initial state: the launch does :meth:`~mazex.core.engine.Engine.start` first (and the first
         goal pick, with ``start_reselect``), and fills ``rank``."""
         b, a, h, w = self.shape
         self._check_state(s)

@@ -177,6 +177,11 @@ class Cell:
                                 options=base.options())
 
 
+#: the model options a sweep may set besides its view range, each a field of :class:`Base` and
+#: of :class:`SweepSpec` with the name of its :class:`mazex.core.ModelOptions` field
+MODEL_QUIRKS = ("revisit_limit", "round_cap", "stall_rounds")
+
+
 @dataclass(frozen=True)
 class Base:
     """What every cell of one dataset directory shares (the partitioners and comm models are
@@ -208,8 +213,8 @@ class Base:
 
     def options(self) -> ModelOptions:
         """The runs' model options."""
-        return ModelOptions(view_range=self.view_range, revisit_limit=self.revisit_limit,
-                            round_cap=self.round_cap, stall_rounds=self.stall_rounds)
+        return ModelOptions(view_range=self.view_range,
+                            **{name: getattr(self, name) for name in MODEL_QUIRKS})
 
 
 def grid_digest(grid) -> str:
@@ -265,8 +270,8 @@ class SweepSpec:
     @property
     def base(self) -> Base:
         """The shared settings without the map's identity (see :attr:`Plan.base`)."""
-        return Base(self.seed, self.view_range, revisit_limit=self.revisit_limit,
-                    round_cap=self.round_cap, stall_rounds=self.stall_rounds)
+        return Base(self.seed, self.view_range,
+                    **{name: getattr(self, name) for name in MODEL_QUIRKS})
 
 
 @dataclass
@@ -327,8 +332,7 @@ def resolve(spec: SweepSpec, registry: Registry | None = None) -> Plan:
     for p in spec.obstacle_probs:
         if not (0.0 <= p <= 1.0) or math.isnan(p):
             raise ExploreError(f"obstacle probability must be in [0, 1], got {p}")
-    quirks = dict(revisit_limit=spec.revisit_limit, round_cap=spec.round_cap,
-                  stall_rounds=spec.stall_rounds)
+    quirks = {name: getattr(spec, name) for name in MODEL_QUIRKS}
     if map_spec is None:
         base = Base(spec.seed, spec.view_range, **quirks)
     else:

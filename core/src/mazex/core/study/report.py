@@ -33,7 +33,7 @@ import pandas as pd
 from mazex.core.engine import ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.experiment import ExperimentConfig
-from mazex.core.study.plan import METRICS, RANKING_METRICS
+from mazex.core.study.plan import METRICS, MODEL_QUIRKS, RANKING_METRICS
 from mazex.core.study.stats import (cell_means, check_metrics, composite_index, method_order, ok_runs,
                                     paired, summarize, with_methods)
 from mazex.core.study.store import check_out_dir
@@ -154,12 +154,12 @@ def _maze_of(row) -> dict:
 
 
 def _quirks(dataset: Path | None) -> dict:
-    """The sweep's non-default model options (``revisit_limit``, ``round_cap``,
-    ``stall_rounds``) from its ``_sweep.json``, for re-running a run of it."""
+    """The sweep's non-default model options (``MODEL_QUIRKS``) from its ``_sweep.json``, for
+    re-running a run of it."""
     from mazex.core.study.store import read_manifest
 
     base = read_manifest(dataset).get("base", {}) if dataset is not None else {}
-    return {k: base[k] for k in ("revisit_limit", "round_cap", "stall_rounds") if k in base}
+    return {k: base[k] for k in MODEL_QUIRKS if k in base}
 
 
 def animations(df: pd.DataFrame, methods: list[str], out: Path,
