@@ -194,121 +194,178 @@ def _main_script_hidden():
             setattr(main, k, v)
 
 
-class LocalExecutor:
-    """A pool of ``workers`` spawned processes (default: one per core).
+class _Lane:
+    """One worker process of a :class:`LocalExecutor` (a pool of one), the chunks it has queued
+    and the kernel groups it has run since it started."""
 
-    A worker that dies (killed, out of memory, a crash in a plugin) breaks the pool: a new pool
-    is started and every chunk that had not come back is run again, so nothing is lost or
-    duplicated. A chunk that was unfinished at ``SUSPECT_AFTER`` such deaths has its runs run one
-    at a time, each alone: a run whose worker dies then is the cause, and is recorded as failed
+    def __init__(self, index: int):
+        self.index = index
+        self.pool = None
+        self.queued: list[tuple] = []  # (future, task, seconds when submitted), in order
+        self.loaded: set = set()
+        self.free_since = 0.0  # when its last chunk came back (its next one started)
+
+    def start(self) -> None:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.pool = ProcessPoolExecutor(max_workers=1,
+                                        mp_context=multiprocessing.get_context("spawn"),
+                                        initializer=_worker_init, initargs=(os.getpid(),))
+        self.queued, self.loaded = [], set()
+
+    def submit(self, task: ChunkTask) -> None:
+        with _main_script_hidden():  # the worker starts at its first submission
+            fut = self.pool.submit(run_chunk, task)
+        now = time.monotonic()
+        if not self.queued:
+            self.free_since = now
+        self.queued.append((fut, task, now))
+
+    def stop(self, terminate: bool) -> None:
+        if self.pool is None:
+            return
+        if terminate:  # interrupted or failed: abandon the chunks in flight
+            for proc in list(getattr(self.pool, "_processes", {}).values()):
+                proc.terminate()
+        self.pool.shutdown(wait=not terminate, cancel_futures=True)
+        self.pool = None
+
+
+class LocalExecutor:
+    """``workers`` spawned processes (default: one per core), each a pool of one.
+
+    Chunks go to the workers by kernel group (:mod:`mazex.core.study.affinity`), so that each
+    worker loads the whole-run kernels of a few selectors instead of all of them; which worker
+    runs a chunk changes no result.
+
+    A worker that dies (killed, out of memory, a crash in a plugin) is started again and every
+    chunk it had not sent back is run again, so nothing is lost or duplicated. A chunk that was
+    unfinished at ``SUSPECT_AFTER`` such deaths has its runs run one at a time, each alone (no
+    other worker busy): a run whose worker dies then is the cause, and is recorded as failed
     (``worker process died running it (alone)``); the chunk's other runs are kept and the sweep
     goes on.
     """
 
     SUSPECT_AFTER = 2
+    #: chunks queued on a worker at once: the next one starts while the sweep writes the last
+    DEPTH = 2
 
     def __init__(self, workers: int | None = None):
         self.slots = workers or available_cores()
-        self._pool = None
+        self._lanes: list[_Lane] = []
         self.restarts = 0
-
-    def _start(self):
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        self._pool = ProcessPoolExecutor(max_workers=self.slots,
-                                         mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_worker_init, initargs=(os.getpid(),))
+        #: per worker, the kernel groups in the order it first ran a chunk of each (a worker
+        #: started again counts its groups again: it loads their kernels again)
+        self.groups_run: list[list] = [[] for _ in range(self.slots)]
 
     def __enter__(self):
-        self._start()
+        self._lanes = [_Lane(i) for i in range(self.slots)]
+        for lane in self._lanes:
+            lane.start()
         return self
 
     def __exit__(self, exc_type, *exc):
-        if self._pool is not None:
-            if exc_type is not None:  # interrupted or failed: abandon the chunks in flight
-                for proc in list(getattr(self._pool, "_processes", {}).values()):
-                    proc.terminate()
-            self._pool.shutdown(wait=exc_type is None, cancel_futures=True)
-            self._pool = None
+        for lane in self._lanes:
+            lane.stop(terminate=exc_type is not None)
+        self._lanes = []
+        return None
 
     def run(self, tasks: Iterable[ChunkTask]) -> Iterator[tuple[ChunkTask, list[Outcome]]]:
         from collections import Counter
+        from concurrent.futures import FIRST_COMPLETED, wait
 
-        pending, deaths = list(tasks), Counter()
-        while pending:
-            unfinished = yield from self._run_pool(pending)
-            if not unfinished:
-                return
-            self._restart()
-            for task in unfinished:
-                deaths[id(task)] += 1
-            suspects = [t for t in unfinished if deaths[id(t)] >= self.SUSPECT_AFTER]
-            pending = [t for t in unfinished if deaths[id(t)] < self.SUSPECT_AFTER]
-            for task in suspects:
-                yield task, self._alone(task)
+        from mazex.core.study.affinity import AffinityQueue, kernel_group
+
+        queue = AffinityQueue(list(tasks), self.slots)
+        deaths, suspects = Counter(), []
+        while True:
+            if not suspects:
+                self._fill(queue)
+            busy = {fut: lane for lane in self._lanes for fut, *_ in lane.queued}
+            if not busy:
+                for task in suspects:
+                    yield task, self._alone(task)
+                if not suspects and not len(queue):
+                    return
+                suspects = []
+                continue
+            wait(busy, return_when=FIRST_COMPLETED)
+            for lane in self._lanes:
+                while lane.queued and lane.queued[0][0].done():
+                    fut, task, _ = lane.queued[0]
+                    outcomes = self._result(fut, task)
+                    if outcomes is None:  # the worker died: hand back what it had not finished
+                        for task in self._restart(lane):
+                            deaths[id(task)] += 1
+                            if deaths[id(task)] >= self.SUSPECT_AFTER:
+                                suspects.append(task)
+                            else:
+                                queue.put_back(task)
+                        break
+                    lane.queued.pop(0)
+                    now = time.monotonic()
+                    group = kernel_group(task.config)
+                    first = group not in lane.loaded
+                    queue.record(task, now - lane.free_since, first)
+                    if first:
+                        lane.loaded.add(group)
+                        self.groups_run[lane.index].append(group)
+                    lane.free_since = now
+                    yield task, outcomes
+
+    def _fill(self, queue) -> None:
+        for lane in self._lanes:
+            while len(lane.queued) < self.DEPTH:
+                task = queue.take(lane.index)
+                if task is None:
+                    break
+                lane.submit(task)
+        if len(queue) and not any(lane.queued for lane in self._lanes):
+            self._lanes[0].submit(queue.take(0, force=True))  # never stall with chunks left
+
+    @staticmethod
+    def _result(fut, task: ChunkTask) -> list[Outcome] | None:
+        """The chunk's outcomes; ``None`` when its worker died."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            return fut.result()
+        except BrokenProcessPool:
+            return None
+        except ExploreError:
+            raise
+        except Exception as exc:
+            raise SweepError(f"chunk of {task.config.selector}, {task.config.agents} agents, "
+                             f"reps {task.start}-{task.stop - 1} raised "
+                             f"{type(exc).__name__}: {_one_line(exc)}") from exc
+
+    def _restart(self, lane: _Lane) -> list[ChunkTask]:
+        """Start ``lane``'s worker again; the chunks it had queued."""
+        self.restarts += 1
+        unfinished = [task for _, task, _ in lane.queued]
+        lane.pool.shutdown(wait=False, cancel_futures=True)
+        lane.start()
+        return unfinished
 
     def _alone(self, task: ChunkTask) -> list[Outcome]:
-        """The runs of ``task`` one at a time, each alone in the pool: a worker that dies now died
-        of that run, which is recorded as failed."""
+        """The runs of ``task`` one at a time on the first worker, no other busy: a worker that
+        dies now died of that run, which is recorded as failed."""
         from dataclasses import replace
 
+        lane = self._lanes[0]
         outcomes: list[Outcome] = []
         for r, s in zip(task.reps, task.seeds):
             one = replace(task, reps=(r,), seeds=(s,))
-            run = self._run_pool([one])
-            got: list[Outcome] = []
-            try:
-                while True:
-                    got = next(run)[1]
-            except StopIteration as stop:
-                died = bool(stop.value)
-            if died:
-                self._restart()
+            lane.submit(one)
+            got = self._result(lane.queued[0][0], one)
+            if got is None:
+                self._restart(lane)
                 got = [(r, s, None, "worker process died running it (alone)")]
+            else:
+                lane.queued.pop(0)
             outcomes.extend(got)
         return outcomes
-
-    def _restart(self) -> None:
-        self.restarts += 1
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        self._start()
-
-    def _run_pool(self, tasks: list[ChunkTask]):
-        """Yield the chunks of ``tasks`` as they finish; return those left unfinished when a
-        worker died (an empty list when all finished)."""
-        from concurrent.futures import as_completed
-        from concurrent.futures.process import BrokenProcessPool
-
-        with _main_script_hidden():  # the workers start during the submissions
-            futures = {self._pool.submit(run_chunk, t): t for t in tasks}
-        finished = set()
-        for fut in as_completed(futures):
-            task = futures[fut]
-            try:
-                outcomes = fut.result()
-            except BrokenProcessPool:
-                break
-            except ExploreError:
-                raise
-            except Exception as exc:
-                raise SweepError(f"chunk of {task.config.selector}, {task.config.agents} agents, "
-                                 f"reps {task.start}-{task.stop - 1} raised "
-                                 f"{type(exc).__name__}: {_one_line(exc)}") from exc
-            finished.add(fut)
-            yield task, outcomes
-        else:
-            return []
-        # the pool broke: keep what came back before it did, hand back the rest
-        unfinished = []
-        for fut, task in futures.items():
-            if fut in finished:
-                continue
-            if fut.done() and not fut.cancelled() and fut.exception() is None:
-                yield task, fut.result()
-            else:
-                unfinished.append(task)
-        return unfinished
 
 
 # --------------------------------------------------------------------------- dask
