@@ -236,8 +236,12 @@ class Engine:
         s = self.s
         free = s.truth == FREE
         reach = np.zeros_like(free)
+        runs = np.arange(self.B)
         for i in range(self.A):
-            reach |= self.kernels.bfs(free, s.pos[:, i]) >= 0
+            # a start already reached lies in a component already found, which its own search
+            # would find again: searched only where some run's start i is not reached yet
+            if i == 0 or not reach[runs, s.pos[:, i, 0], s.pos[:, i, 1]].all():
+                reach |= self.kernels.bfs(free, s.pos[:, i]) >= 0
         target = reach.copy()
         for dr, dc in _NEIGH:
             target |= _shift(reach, dr, dc, False)

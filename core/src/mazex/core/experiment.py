@@ -10,8 +10,8 @@ import numpy as np
 from mazex.core.engine import Engine, ModelOptions
 from mazex.core.errors import ExploreError
 from mazex.core.limits import INT32_MAX, check_memory, check_seeds
-from mazex.core.maze import MazeOptions, generated_run, grid_shape
-from mazex.core.metrics import run_metrics
+from mazex.core.maze import RUNS, MazeOptions, grid_shape
+from mazex.core.metrics import batch_metrics
 from mazex.core.plugins import Registry, default_registry
 
 MazeFactory = Callable[[int], tuple[np.ndarray, np.ndarray]]
@@ -236,8 +236,8 @@ def _run(config: ExperimentConfig, seeds: list[int], registry: Registry,
     grids, starts = [], []
     for seed in seeds:
         if maze_factory is None:
-            g, st = generated_run(generator, seed, config.size, config.obstacle_prob,
-                                  config.agents, config.maze)
+            g, st = RUNS.run(generator, seed, config.size, config.obstacle_prob, config.agents,
+                             config.maze)
         else:
             g, st = maze_factory(seed)
         grids.append(g)
@@ -266,6 +266,7 @@ def _run(config: ExperimentConfig, seeds: list[int], registry: Registry,
         "view_range": config.options.view_range,
     }
     out = []
+    metrics = batch_metrics(state, config.agents)
     for b, seed in enumerate(seeds):
         row = dict(base, seed=seed)
         row["params"] = dict(selector.params)
@@ -274,7 +275,7 @@ def _run(config: ExperimentConfig, seeds: list[int], registry: Registry,
         row["maze"] = None if generator is None else generator.name  # None: a maze_factory's grid
         row["maze_params"] = None if generator is None else dict(generator.params)
         row["faults_params"] = dict(faults.params)
-        row.update(run_metrics(state, b, config.agents))
+        row.update(metrics[b])
         out.append(row)
     return out
 

@@ -9,6 +9,7 @@ quirks, for generators that carve a spanning tree over a lattice of their own.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,6 +130,48 @@ def generated_run(generator, seed: int, size: int, obstacle_prob: float, agents:
     rng = np.random.default_rng(seed)
     grid = _generate(generator, rng, size, obstacle_prob, options)
     return grid, random_starts(grid, agents, rng)
+
+
+class RunCache:
+    """The mazes and starts of the runs a process made last, so that another batch of the same
+    runs (a sweep's selectors share their seeds: each maze is made once per worker instead of
+    once per selector) takes them from here.
+
+    A run is keyed by its generator's class and parameters, the seed, the size, the obstacle
+    probability, the agent count and the maze options: everything :func:`generated_run` reads,
+    as a generator makes its grid from its context, parameters and ``rng`` alone. The arrays are
+    read-only (a batch stacks copies of them). The oldest runs go first once the arrays held
+    pass ``max_bytes``.
+    """
+
+    def __init__(self, max_bytes: int = 64 << 20):
+        self.max_bytes = max_bytes
+        self._runs: OrderedDict = OrderedDict()
+        self._bytes = 0
+
+    def run(self, generator, seed: int, size: int, obstacle_prob: float, agents: int,
+            options: MazeOptions = MazeOptions()) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`generated_run`'s maze and starts, made now or found."""
+        key = (type(generator), repr(sorted(generator.params.items())), int(seed), int(size),
+               float(obstacle_prob), int(agents), options)
+        found = self._runs.get(key)
+        if found is not None:
+            self._runs.move_to_end(key)
+            return found
+        grid, starts = (a.copy() for a in generated_run(generator, seed, size, obstacle_prob,
+                                                        agents, options))
+        for a in (grid, starts):
+            a.setflags(write=False)
+        self._runs[key] = (grid, starts)
+        self._bytes += grid.nbytes + starts.nbytes
+        while self._bytes > self.max_bytes and len(self._runs) > 1:
+            _, (g, st) = self._runs.popitem(last=False)
+            self._bytes -= g.nbytes + st.nbytes
+        return grid, starts
+
+
+#: the process's :class:`RunCache` (batches of generated mazes take their runs from it)
+RUNS = RunCache()
 
 
 def generated_grid(generator, seed: int, size: int, obstacle_prob: float = 0.85,
