@@ -149,3 +149,12 @@ def test_two_workers_each_run_one_selector_of_two(tmp_path):
     assert {g[0][0] for g in pool.groups_run} == {"nf", "cu-mnm"}
     for task in tasks:
         assert [o[2]["rounds"] for o in got[id(task)]] == [o[2]["rounds"] for o in run_chunk(task)]
+
+
+def test_two_chunks_of_one_selector_run_on_two_workers_side_by_side():
+    from mazex.core.study.executors import LocalExecutor
+
+    tasks = [chunk("nf", start, runs=2, agents=2) for start in (0, 2)]
+    with LocalExecutor(2) as pool:
+        got = list(pool.run(tasks))
+    assert len(got) == 2 and [len(g) for g in pool.groups_run] == [1, 1]

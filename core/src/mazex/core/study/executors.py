@@ -315,12 +315,14 @@ class LocalExecutor:
                     yield task, outcomes
 
     def _fill(self, queue) -> None:
-        for lane in self._lanes:
-            while len(lane.queued) < self.DEPTH:
-                task = queue.take(lane.index)
-                if task is None:
-                    break
-                lane.submit(task)
+        # one chunk on every worker before a second on any: a sweep of two chunks of one
+        # selector runs them side by side
+        for depth in range(1, self.DEPTH + 1):
+            for lane in self._lanes:
+                if len(lane.queued) < depth:
+                    task = queue.take(lane.index)
+                    if task is not None:
+                        lane.submit(task)
         if len(queue) and not any(lane.queued for lane in self._lanes):
             self._lanes[0].submit(queue.take(0, force=True))  # never stall with chunks left
 
