@@ -296,12 +296,12 @@ class LocalExecutor:
                     fut, task, _ = lane.queued[0]
                     outcomes = self._result(fut, task)
                     if outcomes is None:  # the worker died: hand back what it had not finished
-                        for task in self._restart(lane):
-                            deaths[id(task)] += 1
-                            if deaths[id(task)] >= self.SUSPECT_AFTER:
-                                suspects.append(task)
+                        for lost in self._restart(lane):
+                            deaths[id(lost)] += 1
+                            if deaths[id(lost)] >= self.SUSPECT_AFTER:
+                                suspects.append(lost)
                             else:
-                                queue.put_back(task)
+                                queue.put_back(lost)
                         break
                     lane.queued.pop(0)
                     now = time.monotonic()
