@@ -55,15 +55,17 @@ def test_guided_searches_give_the_runs_of_plain_searches(monkeypatch, selector, 
                 assert counts[0]["fields"] == 0 and counts[0]["guided"] == 0
 
 
-def test_searches_are_guided_on_large_grids_only():
+def test_searches_are_guided_from_the_papers_grids_up():
     small = ExperimentConfig(selector="cu-lvp", agents=2, size=15)
     engines = []
     run_batch(small, [0], engine_hook=engines.append)
     assert engines[0]._loop.guided is False
     assert engines[0]._loop.search_counts() == {"guided": 0, "plain": 0, "fields": 0}
-    large = ExperimentConfig(selector="cu-lvp", agents=2, size=64, options=ModelOptions(round_cap=20))
-    engines = []
-    run_batch(large, [0], engine_hook=engines.append)
-    assert engines[0]._loop.guided is True
-    counts = engines[0]._loop.search_counts()
-    assert counts["guided"] + counts["plain"] == 2 * 20  # one search an agent step
+    for size in (30, 64):  # 31 x 31 = 961 cells, the paper's grids, and up: guided
+        large = ExperimentConfig(selector="cu-lvp", agents=2, size=size,
+                                 options=ModelOptions(round_cap=20))
+        engines = []
+        run_batch(large, [0], engine_hook=engines.append)
+        assert engines[0]._loop.guided is True
+        counts = engines[0]._loop.search_counts()
+        assert counts["guided"] + counts["plain"] == 2 * 20  # one search an agent step

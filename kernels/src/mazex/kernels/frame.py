@@ -57,8 +57,10 @@ FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "ke
 # guided path searches (see _FrameScratch): whole goal-mode runs on grids of at least
 # GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
 # search of the whole grid) when the cells it reached times its path's length (roughly what the
-# field may save while the agent walks that path) is at least FIELD_PAYBACK grids
-GUIDED_MIN_CELLS = 4096
+# field may save while the agent walks that path) is at least FIELD_PAYBACK grids. On the
+# paper's 31 x 31 grids that makes cu-jgr's agent steps 17-25% cheaper and the other goal
+# selectors' 0-6%; on 15 x 15 grids it gains nothing (0-4% dearer), so they keep plain searches
+GUIDED_MIN_CELLS = 512
 FIELD_PAYBACK = 2
 #: what the guided searches' counts count (WholeRun.search_counts)
 SEARCH_COUNTS = ("guided", "plain", "fields")
