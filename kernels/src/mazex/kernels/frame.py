@@ -58,8 +58,9 @@ FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "ke
 # GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
 # search of the whole grid) when the cells it reached times its path's length (roughly what the
 # field may save while the agent walks that path) is at least FIELD_PAYBACK grids. On the
-# paper's 31 x 31 grids that makes cu-jgr's agent steps 17-25% cheaper and the other goal
-# selectors' 0-6%; on 15 x 15 grids it gains nothing (0-4% dearer), so they keep plain searches
+# paper's 31 x 31 grids that makes the agent steps of a selector whose agents walk to far goals
+# 17-25% cheaper and the others' 0-6%; on 15 x 15 grids it gains nothing (0-4% dearer), so
+# they keep plain searches (the README's figures)
 GUIDED_MIN_CELLS = 512
 FIELD_PAYBACK = 2
 #: what the guided searches' counts count (WholeRun.search_counts)
