@@ -98,7 +98,6 @@ def test_the_target_area_holds_every_component_a_start_is_in():
 
     def keep(engine: Engine):
         captured["target"] = engine.target.copy()
-        captured.setdefault("engines", []).append(engine)
 
     from mazex.core.experiment import ExperimentConfig as Config, run_batch as batch
 

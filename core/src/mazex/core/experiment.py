@@ -129,14 +129,20 @@ def fault_model(config: ExperimentConfig, registry: Registry | None = None):
 _loaded: set[tuple] = set()
 
 
+def kernel_options(options: ModelOptions) -> ModelOptions:
+    """The model options that decide which kernels a batch compiles or loads: all but the run's
+    end rules (the round cap, the stall rule), which kernels take as arguments."""
+    return replace(options, round_cap=None, stall_rounds=None)
+
+
 def _load_key(config: ExperimentConfig, plugins: tuple, shape: tuple, hooks: tuple) -> tuple:
     """What decides which kernels a batch compiles or loads: the plugin classes and their
     parameters, the agent count, the grid shape, the model options but the run's end rules (the
     round cap, the stall rule), and whether per-step or per-round callbacks force the
     step-by-step loop. Not the seeds, the end rules or the grid's contents."""
     params = tuple(repr(sorted(p.params.items())) for p in plugins)
-    options = replace(config.options, round_cap=None, stall_rounds=None)
-    return (tuple(type(p) for p in plugins), params, config.agents, shape, options, config.maze,
+    return (tuple(type(p) for p in plugins), params, config.agents, shape,
+            kernel_options(config.options), config.maze,
             hooks)
 
 

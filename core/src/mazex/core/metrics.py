@@ -42,18 +42,19 @@ def batch_metrics(state, agents: int, time_formula: str = "paper", runs=None) ->
     :param time_formula: ``"paper"``: ``exploration_time`` = mean agent-step time x rounds (the
         paper's equation); ``"total"``: the run's whole compute time.
     """
-    runs = range(len(state.rounds)) if runs is None else runs
-    area = state.target  # the interior cells that can be seen (all of them on generated mazes)
-    central = state.central
-    cells = area.reshape(len(area), -1).sum(axis=1)
-    known_cells = ((central != UNKNOWN) & area).reshape(len(area), -1).sum(axis=1)
+    runs = np.arange(len(state.rounds)) if runs is None else np.asarray(runs, dtype=np.intp)
+    n = len(runs)
+    area = state.target[runs]  # the interior cells that can be seen (all on generated mazes)
+    central = state.central[runs]
+    cells = area.reshape(n, -1).sum(axis=1)
+    known_cells = ((central != UNKNOWN) & area).reshape(n, -1).sum(axis=1)
     as_map = np.where(central == AGENT, FREE, np.where(central == UNKNOWN, WALL, central))
-    error_cells = ((as_map != state.truth) & area).reshape(len(area), -1).sum(axis=1)
-    agent_cells = ((state.known != UNKNOWN) & area[:, None]).reshape(len(area), agents, -1).sum(axis=2)
+    error_cells = ((as_map != state.truth[runs]) & area).reshape(n, -1).sum(axis=1)
+    agent_cells = ((state.known[runs] != UNKNOWN) & area[:, None]).reshape(n, agents, -1).sum(axis=2)
     curves = coverage_rows(state)
-    return [_run_row(state, b, agents, time_formula, max(int(cells[b]), 1), int(known_cells[b]),
-                     int(error_cells[b]), agent_cells[b], curves[:int(state.rounds[b]), b])
-            for b in runs]
+    return [_run_row(state, b, agents, time_formula, max(int(cells[j]), 1), int(known_cells[j]),
+                     int(error_cells[j]), agent_cells[j], curves[:int(state.rounds[b]), b])
+            for j, b in enumerate(runs.tolist())]
 
 
 def _run_row(state, b: int, agents: int, time_formula: str, interior: int, known: int,

@@ -18,25 +18,25 @@ from __future__ import annotations
 
 import bisect
 import statistics
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Hashable, Sequence
 
+from mazex.core.experiment import kernel_options
 from mazex.core.maze import grid_shape
 
 
 def kernel_group(config) -> Hashable:
     """What chunks that share their compiled kernels have in common: the plugins, their
-    parameters, the model options but the end rules, and the maze generator with its options.
-    Not the agent count, size or obstacle probability (kernels take those as arguments)."""
-    options = replace(config.options, round_cap=None, stall_rounds=None)
-
+    parameters, the model options that decide kernels (:func:`kernel_options`), and the maze
+    generator with its options. Not the agent count, size or obstacle probability (kernels take
+    those as arguments)."""
     def params(d: dict) -> str:
-        return repr(sorted((str(k), repr(v)) for k, v in d.items()))
+        return repr(sorted(d.items()))
 
     return (config.selector, params(config.selector_params), config.partitioner,
             params(config.partitioner_params), config.comm, params(config.comm_params),
             config.faults, params(config.faults_params), config.maze_generator,
-            params(config.maze_params), repr(options), repr(config.maze))
+            params(config.maze_params), repr(kernel_options(config.options)), repr(config.maze))
 
 
 def chunk_weight(task) -> float:
@@ -137,7 +137,8 @@ class AffinityQueue:
         """The group whose remaining time per lane that has it is largest, if joining it pays:
         ``n`` lanes finish its remaining time ``R`` in ``R / n``, and ``n + 1`` lanes, one of which
         loads it first (``L``), in ``(R + L) / (n + 1)``: sooner when ``R > n * L``."""
-        known = [g.seconds_a_run() for g in self._groups.values() if g.seconds_a_run() is not None]
+        rates = {key: g.seconds_a_run() for key, g in self._groups.items()}
+        known = [r for r in rates.values() if r is not None]
         default_rate = statistics.fmean(known) if known else None
         load = self.load_seconds()
         best, best_share = None, -1.0
@@ -145,7 +146,7 @@ class AffinityQueue:
             if not group.pending or key in self.homes[lane]:
                 continue
             sharers = sum(key in homes for homes in self.homes)
-            rate = group.seconds_a_run() or default_rate
+            rate = rates[key] or default_rate
             remaining = float("inf") if rate is None else group.pending_runs() * rate
             if not force and remaining <= sharers * load:
                 continue

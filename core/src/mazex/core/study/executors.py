@@ -201,7 +201,7 @@ class _Lane:
     def __init__(self, index: int):
         self.index = index
         self.pool = None
-        self.queued: list[tuple] = []  # (future, task, seconds when submitted), in order
+        self.queued: list[tuple] = []  # (future, task), in the order they run
         self.loaded: set = set()
         self.free_since = 0.0  # when its last chunk came back (its next one started)
 
@@ -217,10 +217,9 @@ class _Lane:
     def submit(self, task: ChunkTask) -> None:
         with _main_script_hidden():  # the worker starts at its first submission
             fut = self.pool.submit(run_chunk, task)
-        now = time.monotonic()
         if not self.queued:
-            self.free_since = now
-        self.queued.append((fut, task, now))
+            self.free_since = time.monotonic()
+        self.queued.append((fut, task))
 
     def stop(self, terminate: bool) -> None:
         if self.pool is None:
@@ -282,7 +281,7 @@ class LocalExecutor:
         while True:
             if not suspects:
                 self._fill(queue)
-            busy = {fut: lane for lane in self._lanes for fut, *_ in lane.queued}
+            busy = {fut: lane for lane in self._lanes for fut, _ in lane.queued}
             if not busy:
                 for task in suspects:
                     yield task, self._alone(task)
@@ -293,7 +292,7 @@ class LocalExecutor:
             wait(busy, return_when=FIRST_COMPLETED)
             for lane in self._lanes:
                 while lane.queued and lane.queued[0][0].done():
-                    fut, task, _ = lane.queued[0]
+                    fut, task = lane.queued[0]
                     outcomes = self._result(fut, task)
                     if outcomes is None:  # the worker died: hand back what it had not finished
                         for lost in self._restart(lane):
@@ -345,7 +344,7 @@ class LocalExecutor:
     def _restart(self, lane: _Lane) -> list[ChunkTask]:
         """Start ``lane``'s worker again; the chunks it had queued."""
         self.restarts += 1
-        unfinished = [task for _, task, _ in lane.queued]
+        unfinished = [task for _, task in lane.queued]
         lane.pool.shutdown(wait=False, cancel_futures=True)
         lane.start()
         return unfinished
