@@ -277,3 +277,18 @@ def test_hedac_form_sizes_its_heat_scratch_to_the_grid():
     assert big.heat_slot == 1 << 19 == heat_slot_for(512, 512) and big.fits(512, 512)
     assert big.cache_key() != form.cache_key() and big.plugin is form.plugin
     assert heat_slot_for(1100, 1100) is None and not form.for_grid(1100, 1100).fits(1100, 1100)
+
+
+@pytest.mark.parametrize("agents,obstacle_prob", [(4, 0.85), (10, 0.15)])
+def test_hedac_whole_runs_where_the_nearest_unknown_cell_lies_beyond_the_balls(agents, obstacle_prob):
+    # on 31 x 31 mazes about a fifth of the whole-run form's calls find the nearest unknown cell
+    # farther from the agent than the second ball's radius plus one, and skip both balls (no
+    # ball could settle them: see mazex.kernels.heat_cone); the runs equal the numpy form's
+    def rows(fused):
+        config = ExperimentConfig(selector="hedac", agents=agents, size=30,
+                                  obstacle_prob=obstacle_prob, options=ModelOptions(fused=fused))
+        return [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()
+                 if "seconds" not in k and k != "exploration_time"}
+                for r in run_batch(config, [7, 8])]
+
+    assert rows(True) == rows(False)

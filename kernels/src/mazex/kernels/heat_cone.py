@@ -42,7 +42,9 @@ The selector's whole-run kernel form (in its plugin package) asks the same funct
 neighbour holds the largest value (``decide``, see :func:`heat_funcs`). It first tries a ball of
 radius ``LOCAL_RADIUS`` around the targets, with lower and upper bounds of the field (the update
 is monotone) and no S: on 30x30 mazes that settles about 75-90% of the calls, most after two or
-three sweeps, without the whole grid's masked map, cone and list. Otherwise it stops as soon as a
+three sweeps, without the whole grid's masked map, cone and list. A ball that cannot hold an
+unknown cell (the nearest lies farther from the agent than the radius plus one) cannot settle
+anything, as its lower bounds stay 0, and is skipped. Otherwise it stops as soon as a
 bound on the remaining change of the values settles the answer: the sup-norm contraction bound,
 or, once the leader is ahead at all, one that weighs every change and value by its distance from
 the targets (targets far from every unknown cell hold tiny values that the first bound cannot
@@ -378,10 +380,19 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         cell[sb] = hr
         head = 0
         tail = 1
+        # src_d: the path length from the agent's cell to the nearest reachable unknown cell
+        # (the queue's cells before level_end lie at depth, those after at depth + 1)
+        depth = 0
+        level_end = 1
+        src_d = 0
         while head < tail and found == 0:
+            if head == level_end:
+                depth += 1
+                level_end = tail
             c0 = lvl[sb + head]
             r0 = cell[sb + head]
             head += 1
+            src_d = depth + 1
             for k in range(4):
                 dr, dc = _dir(k)
                 rr = r0 + dr
@@ -398,11 +409,14 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                             found = 1
         n_valid = 0
         best = -1
+        seeds_open = 1  # every target on the grid open: each seeds the balls at 0
         for k in range(n_targets):
             r, c, on = _target_rc(targets, tb, k, h, w)
             if on:
                 n_valid += 1
                 best = k
+                if _mval(known, kb, blocked, bb, thr, region, rb, r, c, h, w) > 0:
+                    seeds_open = 0
         if found == 0:
             done = 1  # no reachable unknown cell: every value 0 (heat_one's answer)
         elif n_valid <= 1:
@@ -425,9 +439,15 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             # sweep t reads cells within 1 of the targets: so the first stage's checks are the
             # second's first FIRST_RADIUS checks, and it settles those calls (about half on
             # 30x30 mazes) on a ball of a few dozen cells. Its answer is exact in any case.
+            # A stage can settle nothing when its ball holds no unknown cell: its lower
+            # bounds then stay exactly +0.0 and no target's can exceed another's upper bound.
+            # An open target is a neighbour of the agent's cell, so a ball seeded by open
+            # targets only reaches unknown cells within radius + 1 of the agent's cell: when
+            # the nearest is farther (src_d), the stage is skipped; otherwise its sweeps are,
+            # when the ball it built holds no unknown cell.
             for stage in range(2):
-                if done == 0:
-                    radius = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_RADIUS))
+                radius = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_RADIUS))
+                if done == 0 and (seeds_open == 0 or src_d <= radius + 1):
                     sweeps = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_SWEEPS))
                     st_b = st - 1 + stage  # the stage's ball stamp
                     # the ball: open cells within radius of the targets (open targets at 0, the
@@ -440,6 +460,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                     bnd = sb + hw - 1
                     zero = sb + hw + n_targets
                     n_b = 0
+                    n_src = 0  # the ball's unknown cells
                     for k in range(n_targets):
                         r, c, on = _target_rc(targets, tb, k, h, w)
                         if on:
@@ -448,6 +469,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                             if v <= 0 and seen[mb + x] != st_b:
                                 _ball_join(mb, sb, st_b, n_b, x, r, c, 0, v, s_val)
                                 n_b += 1
+                                n_src += ti.cast(v == -1, ti.i32)
                     for k in range(n_targets):
                         r, c, on = _target_rc(targets, tb, k, h, w)
                         if on:
@@ -462,6 +484,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                                         if seen[mb + x] != st_b and n_b < hw - 2:
                                             _ball_join(mb, sb, st_b, n_b, x, rr, cc, 1, v, s_val)
                                             n_b += 1
+                                            n_src += ti.cast(v == -1, ti.i32)
                     head = 0
                     while head < n_b:
                         q = sb + head
@@ -492,6 +515,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                                         _ball_join(mb, sb, st_b, n_b, j, rr, cc, d1, v, s_val)
                                         nv = sb + n_b
                                         n_b += 1
+                                        n_src += ti.cast(v == -1, ti.i32)
                                 if k == 0:
                                     n0 = nv
                                 elif k == 1:
@@ -523,7 +547,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                     ub[zero] = 0.0
                     uw[zero] = 0.0
                     for t in range(1, ti.min(big_t, sweeps + 1)):
-                        if done != 0:
+                        if done != 0 or n_src == 0:
                             break
                         # l_t (Jacobi, ping-pong) and w_t (in place)
                         # (one loop: the two are independent; w goes in place, in slot order)
