@@ -11,6 +11,8 @@ from mazex.kernels import heat_field
 from mazex.kernels import reference as ref
 from mazex.kernels.heat_cone import heat_at
 
+from invariants import strip_timing
+
 NEIGH = np.array(((1, 0), (-1, 0), (0, 1), (0, -1)), dtype=np.int32)
 
 
@@ -287,8 +289,6 @@ def test_hedac_whole_runs_where_the_nearest_unknown_cell_lies_beyond_the_balls(a
     def rows(fused):
         config = ExperimentConfig(selector="hedac", agents=agents, size=30,
                                   obstacle_prob=obstacle_prob, options=ModelOptions(fused=fused))
-        return [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()
-                 if "seconds" not in k and k != "exploration_time"}
-                for r in run_batch(config, [7, 8])]
+        return [strip_timing(r) for r in run_batch(config, [7, 8])]
 
     assert rows(True) == rows(False)
