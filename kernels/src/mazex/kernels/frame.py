@@ -64,7 +64,7 @@ FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "ke
 GUIDED_MIN_CELLS = 512
 FIELD_PAYBACK = 2
 #: what the guided searches' counts count (WholeRun.search_counts)
-SEARCH_COUNTS = ("guided", "plain", "fields")
+SEARCH_COUNTS = ("guided", "plain", "fields", "kept")
 
 class _FrameScratch:
     """The frame's own scratch segments (role ``frame``), beside the forms'.
@@ -115,14 +115,25 @@ class _FrameScratch:
     that comes to block later (a wall learned, a count over the limit) is set to -1 in the field
     at once (``unfield``), so a guided search tests the agent marks alone (on the map's mark
     bitset), not the map and the counts.
-    ``field_bucket``: that search's two levels. ``search_counts``: ``SEARCH_COUNTS`` (since the
-    scratch was made; :meth:`WholeRun.search_counts`)."""
+    ``field_bucket``: that search's two levels.
+    Kept paths (with the goal fields): ``path_cells`` per agent, the path its last guided
+    search traced (``path_len`` cells, from its first step to the goal; -1: none kept), from
+    ``path_src``; ``path_at``: how many of them the agent has walked since. ``path_marks``
+    (``path_mark_count``): the cells its map held agent marks at when the path was traced. An
+    agent step takes the path's next cell without a search while that is what the search would
+    trace (``kept_step``). ``search_counts``: ``SEARCH_COUNTS`` (since the scratch was made;
+    :meth:`WholeRun.search_counts`)."""
 
     @staticmethod
     def scratch(agents, h, w, guided=False):
         return {"goal_field": (np.int32, agents * h * w if guided else 0, -1),
                 "field_goal": (np.int32, agents, -1),
                 "field_bucket": (np.int32, 2 * h * w if guided else 0, 0),
+                "path_cells": (np.int32, agents * h * w if guided else 0, 0),
+                "path_len": (np.int32, agents, -1), "path_at": (np.int32, agents, 0),
+                "path_src": (np.int32, agents, -1),
+                "path_marks": (np.int32, agents * own_mark_cap(agents) if guided else 0, 0),
+                "path_mark_count": (np.int32, agents, 0),
                 "search_counts": (np.int32, len(SEARCH_COUNTS), 0),
                 "learned": (np.int32, agents * h * w, 0), "learned_count": (np.int32, agents, 0),
                 "pushed": (np.int32, agents, -1), "pair_seen": (np.int64, agents * agents, -1),
@@ -301,6 +312,12 @@ def _core() -> SimpleNamespace:
         if ti.static(hasattr(c, "seg_at")):
             if c.p32[k.seg(c, "frame.field_goal", n) + a] >= 0:
                 c.p32[k.seg(c, "frame.goal_field", n) + a * c.hw + x] = -1
+
+    @ti.func
+    def drop_field(c: ti.template(), n, a):
+        # agent a's goal field is dropped, and with it the path its guided search kept
+        c.p32[k.seg(c, "frame.field_goal", n) + a] = -1
+        c.p32[k.seg(c, "frame.path_len", n) + a] = -1
 
     @ti.func
     def agent_words(c: ti.template(), n, a):
@@ -695,7 +712,9 @@ def _core() -> SimpleNamespace:
             c.active[n] = ti.cast(0, ti.i8)
 
     _BASE["core"] = got = SimpleNamespace(
-        log_word=log_word, learn=learn, unfield=unfield, agent_words=agent_words, marks_of=marks_of,
+        log_word=log_word, learn=learn, unfield=unfield, drop_field=drop_field,
+        agent_words=agent_words, marks_of=marks_of, mark_list=mark_list,
+        own_mark_room=own_mark_room,
         take_word=take_word, catch_up=catch_up,
         bits_run=bits_run, tbits_run=tbits_run, region_bits_run=region_bits_run,
         forget_marks=forget_marks, mark=mark, unlist_marks=unlist_marks, reassign_run=reassign_run, ranks_update=ranks_update,
@@ -727,7 +746,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     core = _core()
     bits_run, tbits_run, region_bits_run = core.bits_run, core.tbits_run, core.region_bits_run
     learn, catch_up, marks_of = core.learn, core.catch_up, core.marks_of
-    unfield, agent_words = core.unfield, core.agent_words
+    unfield, drop_field, agent_words = core.unfield, core.drop_field, core.agent_words
+    mark_list, own_mark_room = core.mark_list, core.own_mark_room
     forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
     mark, unlist_marks = core.mark, core.unlist_marks
     close_round = core.close_round
@@ -1093,7 +1113,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 # field, which took them as they were, is dropped)
                 for x in range(hw):
                     c.steps_off[ka + x] = 0
-                c.p32[k.seg(c, "frame.field_goal", n) + i] = -1
+                drop_field(c, n, i)
             sense_agent(c, n, i)
             exchange_run(c, n, i)
             push_agent(c, n, i)
@@ -1125,14 +1145,103 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         c.queue[qb + tail] = j
                         tail += 1
             c.p32[k.seg(c, "frame.field_goal", n) + i] = g
+            c.p32[k.seg(c, "frame.path_len", n) + i] = -1
+
+        @ti.func
+        def keep_path(c: ti.template(), n, i, s0, goal_dist):
+            # agent i's guided search from cell s0 has just traced a path of goal_dist cells
+            # into path_cells: keep it, with the cells its map holds agent marks at now (a
+            # mark is all that may block now and not later); none kept when they are more
+            # than the room for them
+            ua = agent_words(c, n, i)
+            cap = own_mark_room(c)
+            mb = k.seg(c, "frame.path_marks", n) + i * cap
+            at, m = mark_list(c, n, i)
+            count = 0
+            for t in range(m):
+                x = c.p32[at + t]
+                if c.twos[ua + (x >> 6)] & k.bit(x) != 0:
+                    if count < cap:
+                        c.p32[mb + count] = x
+                    count += 1
+            kept = -1
+            if goal_dist > 0 and count <= cap:
+                kept = goal_dist
+            c.p32[k.seg(c, "frame.path_len", n) + i] = kept
+            c.p32[k.seg(c, "frame.path_at", n) + i] = 0
+            c.p32[k.seg(c, "frame.path_src", n) + i] = s0
+            c.p32[k.seg(c, "frame.path_mark_count", n) + i] = count
+
+        @ti.func
+        def kept_step(c: ti.template(), n, i, here):
+            # agent i's next cell on its kept path, or -1 (and the path dropped) when a search
+            # might trace another. The search would trace the rest of the path when the agent
+            # is on it (where it was, or one cell on), every cell still ahead is open (the
+            # field, which walls and counts over the limit leave at -1, and the mark bitset),
+            # and no cell that held a mark when the path was traced, and holds none now, can
+            # be on a path to the goal as short as the rest (its distance from here plus its
+            # field value, a lower bound of its distance to the goal, is longer; the path's
+            # source is exempt: a path through it is longer than the whole path): then every
+            # path as short as the rest lay open when it was traced, the rest is one of the
+            # shortest, and the trace-back, which took the first of the cells one nearer in
+            # a set that can only have shrunk since, takes the same cells
+            pl = k.seg(c, "frame.path_len", n) + i
+            length = c.p32[pl]
+            next_cell = -1
+            if length > 0:
+                hw = c.hw
+                w = c.w
+                cells = k.seg(c, "frame.path_cells", n) + i * hw
+                walked = c.p32[k.seg(c, "frame.path_at", n) + i]
+                src = c.p32[k.seg(c, "frame.path_src", n) + i]
+                at_cell = src
+                if walked > 0:
+                    at_cell = c.p32[cells + walked - 1]
+                if here != at_cell:  # the agent moved: to the path's next cell, or off it
+                    if walked < length and c.p32[cells + walked] == here:
+                        walked += 1
+                    else:
+                        walked = -1
+                if 0 <= walked < length:
+                    ua = agent_words(c, n, i)
+                    fb = k.seg(c, "frame.goal_field", n) + i * hw
+                    ok = 1
+                    t = walked
+                    while ok != 0 and t < length:
+                        x = c.p32[cells + t]
+                        if c.p32[fb + x] < 0 or c.twos[ua + (x >> 6)] & k.bit(x) != 0:
+                            ok = 0
+                        t += 1
+                    rest = length - walked
+                    hr = ti.raw_div(here, w)
+                    hc = here - hr * w
+                    mb = k.seg(c, "frame.path_marks", n) + i * own_mark_room(c)
+                    t = 0
+                    m = c.p32[k.seg(c, "frame.path_mark_count", n) + i]
+                    while ok != 0 and t < m:
+                        u = c.p32[mb + t]
+                        fu = c.p32[fb + u]
+                        if u != src and fu >= 0 and c.twos[ua + (u >> 6)] & k.bit(u) == 0:
+                            ur = ti.raw_div(u, w)
+                            if ti.abs(ur - hr) + ti.abs(u - ur * w - hc) + fu <= rest:
+                                ok = 0
+                        t += 1
+                    if ok != 0:
+                        next_cell = c.p32[cells + walked]
+                        c.p32[k.seg(c, "frame.path_at", n) + i] = walked
+                if next_cell < 0:
+                    c.p32[pl] = -1
+            return next_cell
 
         @ti.func
         def plan_step(c: ti.template(), n, i, guided: ti.template()):
             # agent i's next cell towards its goal: a plain search, or with guided (a whole run)
-            # and goal fields on, a search guided by the goal's field when it has one; a costly
-            # plain search towards a distant goal builds that goal's field. c.guided (the grid
-            # is large enough) is read at run time, not compiled in: one kernel serves every
-            # grid size, so a large grid compiles nothing the study has not compiled
+            # and goal fields on, the next cell of the path its last guided search kept, when
+            # a search would trace the same (kept_step), else a search guided by the goal's
+            # field when it has one; a costly plain search towards a distant goal builds that
+            # goal's field. c.guided (the grid is large enough) is read at run time, not
+            # compiled in: one kernel serves every grid size, so a large grid compiles nothing
+            # the study has not compiled
             hw = c.hw
             pb = n * c.n_agents * 2
             ka = (n * c.n_agents + i) * hw
@@ -1150,12 +1259,24 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if c.guided != 0 and c.p32[k.seg(c, "frame.field_goal", n) + i] == g:
                     with_field = 1
             if with_field != 0:
-                ua = agent_words(c, n, i)
-                nr, nc, _, _ = k.plan_guided(
-                    c.twos, ua, c.p32, plan_db, c.queue, qb, c.p32,
-                    k.seg(c, "frame.goal_field", n) + i * hw, c.p32, k.seg(c, "frame.field_bucket", n),
-                    sr, sc, gr, gc, c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
-                c.p32[k.seg(c, "frame.search_counts", n)] += 1
+                s0 = sr * c.w + sc
+                kept = -1
+                if g != s0:
+                    kept = kept_step(c, n, i, s0)
+                if kept >= 0:
+                    nr = ti.raw_div(kept, c.w)
+                    nc = kept - nr * c.w
+                    c.p32[k.seg(c, "frame.search_counts", n) + 3] += 1
+                else:
+                    ua = agent_words(c, n, i)
+                    goal_dist = 0
+                    nr, nc, goal_dist, _ = k.plan_guided(
+                        c.twos, ua, c.p32, plan_db, c.queue, qb, c.p32,
+                        k.seg(c, "frame.goal_field", n) + i * hw, c.p32,
+                        k.seg(c, "frame.field_bucket", n), sr, sc, gr, gc, c.order, c.prank,
+                        n * hw, c.use_prank, c.h, c.w, c.p32, k.seg(c, "frame.path_cells", n) + i * hw)
+                    keep_path(c, n, i, s0, goal_dist)
+                    c.p32[k.seg(c, "frame.search_counts", n)] += 1
             else:
                 nr, nc, goal_dist, reached = k.plan(
                     c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc, gr, gc,
@@ -1243,7 +1364,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                                 v = -1
                             set_cell(c.known, c.unk, c.twos, ka, (mb + a) * nw, x, v)
                             k.set_region(c, n, a, x, 0)
-                        c.p32[k.seg(c, "frame.field_goal", n) + a] = -1  # its walls are lost
+                        drop_field(c, n, a)  # its walls are lost
                         if ti.static(goal_mode):
                             c.goal[(mb + a) * 2] = c.pos[(mb + a) * 2]
                             c.goal[(mb + a) * 2 + 1] = c.pos[(mb + a) * 2 + 1]
@@ -1383,7 +1504,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 tbits_run(c, n)
                 region_bits_run(c, n)
                 for a in range(c.n_agents):  # the maps may have changed since an earlier launch
-                    c.p32[k.seg(c, "frame.field_goal", n) + a] = -1
+                    drop_field(c, n, a)
                 starting = c.do_start
             while c.active[n] != 0:
                 if starting != 0:

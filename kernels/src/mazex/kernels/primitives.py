@@ -459,9 +459,31 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return nr, nc
 
     @ti.func
+    def trace_path(dist: ti.template(), db, sr, sc, gr, gc, order: ti.template(),
+                   rank: ti.template(), rb, use_rank, h, w, path: ti.template(), pb):
+        # trace_back, writing the path it traces: path[pb + d - 1] is its cell at distance d
+        # from the source (1 to the goal's distance)
+        nr = sr
+        nc = sc
+        r = gr
+        c = gc
+        d = dist[db + r * w + c]
+        while d > 0:
+            path[pb + d - 1] = r * w + c
+            nr = r
+            nc = c
+            if use_rank != 0:
+                r, c = step_back_rank(dist, db, rank, rb, r, c, h, w)
+            else:
+                r, c = step_back(dist, db, order, r, c, h, w)
+            d -= 1
+        return nr, nc
+
+    @ti.func
     def plan_guided(twos: ti.template(), ua, dist: ti.template(), db, queue: ti.template(), qb,
                     field: ti.template(), fb, bucket: ti.template(), bb, sr, sc, gr, gc,
-                    order: ti.template(), rank: ti.template(), rb, use_rank, h, w):
+                    order: ti.template(), rank: ti.template(), rb, use_rank, h, w,
+                    path: ti.template(), pb):
         # plan() guided by the goal's field (field[fb:]: distances to the goal on a map where
         # at most the cells that block now block, and -1 at every cell that is a wall or over
         # the revisit limit now, or out of the goal's reach; the agent marks, the one other
@@ -472,7 +494,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         # a shortest path too (f <= D), so the trace-back reads the distances plan()'s BFS would
         # have there, and takes the same path. On adjacent open cells the field differs by
         # exactly 1, so a neighbour's f is the level's or the level's + 2 (bucket[bb:] the one,
-        # bucket[bb + h * w:] the other). Same entry and exit state of dist[db:] as plan().
+        # bucket[bb + h * w:] the other). Same entry and exit state of dist[db:] as plan(). The
+        # path traced is written to path[pb:] (trace_path) when the goal is reached.
         nr = sr
         nc = sc
         tail = 0
@@ -521,7 +544,8 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                         bucket[bb + now] = j
                         now += 1
             goal_dist = dist[db + g]
-            nr, nc = trace_back(dist, db, sr, sc, gr, gc, order, rank, rb, use_rank, h, w)
+            nr, nc = trace_path(dist, db, sr, sc, gr, gc, order, rank, rb, use_rank, h, w,
+                                path, pb)
         for q in range(tail):
             dist[db + queue[qb + q]] = -1
         return nr, nc, goal_dist, tail
@@ -684,7 +708,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
         note_dist=note_dist, dist_search=dist_search, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
         nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, step_back=step_back, step_back_rank=step_back_rank,
-        trace_back=trace_back, opens=opens, within_limit=within_limit, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
+        trace_back=trace_back, trace_path=trace_path, opens=opens, within_limit=within_limit, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )
