@@ -1145,7 +1145,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         c.queue[qb + tail] = j
                         tail += 1
             c.p32[k.seg(c, "frame.field_goal", n) + i] = g
-            c.p32[k.seg(c, "frame.path_len", n) + i] = -1
+            c.p32[k.seg(c, "frame.path_len", n) + i] = -1  # a path kept with the old field
 
         @ti.func
         def keep_path(c: ti.template(), n, i, s0, goal_dist):
@@ -1269,7 +1269,6 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     c.p32[k.seg(c, "frame.search_counts", n) + 3] += 1
                 else:
                     ua = agent_words(c, n, i)
-                    goal_dist = 0
                     nr, nc, goal_dist, _ = k.plan_guided(
                         c.twos, ua, c.p32, plan_db, c.queue, qb, c.p32,
                         k.seg(c, "frame.goal_field", n) + i * hw, c.p32,

@@ -440,11 +440,23 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         return nr, nc
 
     @ti.func
+    def trace_step(dist: ti.template(), db, order: ti.template(), rank: ti.template(), rb,
+                   use_rank, r, c, h, w):
+        # the trace-back's step from (r, c): step_back, or step_back_rank with use_rank
+        nr = -1
+        nc = -1
+        if use_rank != 0:
+            nr, nc = step_back_rank(dist, db, rank, rb, r, c, h, w)
+        else:
+            nr, nc = step_back(dist, db, order, r, c, h, w)
+        return nr, nc
+
+    @ti.func
     def trace_back(dist: ti.template(), db, sr, sc, gr, gc, order: ti.template(),
                    rank: ti.template(), rb, use_rank, h, w):
         # the first cell of the path a search from (sr, sc) traces back from the goal (gr, gc):
-        # from each cell a neighbour one nearer (step_back, or step_back_rank with use_rank)
-        # down to distance 1; (sr, sc) when the goal is unreachable (-1) or the source
+        # from each cell a neighbour one nearer (trace_step) down to distance 1; (sr, sc) when
+        # the goal is unreachable (-1) or the source
         nr = sr
         nc = sc
         r = gr
@@ -452,10 +464,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         while dist[db + r * w + c] > 0:
             nr = r
             nc = c
-            if use_rank != 0:
-                r, c = step_back_rank(dist, db, rank, rb, r, c, h, w)
-            else:
-                r, c = step_back(dist, db, order, r, c, h, w)
+            r, c = trace_step(dist, db, order, rank, rb, use_rank, r, c, h, w)
         return nr, nc
 
     @ti.func
@@ -472,10 +481,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
             path[pb + d - 1] = r * w + c
             nr = r
             nc = c
-            if use_rank != 0:
-                r, c = step_back_rank(dist, db, rank, rb, r, c, h, w)
-            else:
-                r, c = step_back(dist, db, order, r, c, h, w)
+            r, c = trace_step(dist, db, order, rank, rb, use_rank, r, c, h, w)
             d -= 1
         return nr, nc
 
