@@ -5,10 +5,13 @@ agent's later searches towards it are guided by the field (an A* search, ``plan_
 ``mazex.kernels.primitives``), which must trace exactly the path a plain search traces. These
 tests switch guided searches on for small grids (a field for every search that reaches its goal,
 or for none) and compare every metric, the coverage curve included, with the same runs without
-them; they also check that the guided searches ran, and that agents walked kept paths (the next
+them; they also check that the guided searches ran, that agents walked kept paths (the next
 cell of the path a guided search traced, taken without a search while a search would trace the
-same: ``kept_step`` in ``mazex.kernels.frame``).
+same: ``kept_step`` in ``mazex.kernels.frame``), and that a field repaired after cells came to
+block holds the distances a field built afresh would (``field_repair``).
 """
+
+from collections import deque
 
 import numpy as np
 import pytest
@@ -29,24 +32,33 @@ CASES = [
 
 
 def _assert_guided_like_plain(monkeypatch, config, seeds=(0, 1, 2)):
-    """The runs of ``config`` with a goal field for every search that reaches its goal, and
-    with none, equal its runs without guided searches; returns the first one's counts."""
+    """The runs of ``config`` with a goal field for every search that reaches its goal (each
+    repaired before every guided search, or as shipped), and with none, equal its runs without
+    guided searches; returns the search counts of the first run as shipped and the cells
+    repaired in the first run with repairs before every guided search."""
     seeds = list(seeds)
     monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 10**9)
     plain = _rows(config, seeds)
-    guided_counts = None
-    for payback in (0, 10**6):  # a goal field for every search, or for none
+    guided_counts = repaired = None
+    # a goal field for every search, repaired before every guided search or after a costly
+    # one, or no field
+    for payback, ratio in ((0, 0), (0, frame.REPAIR_RATIO), (10**6, frame.REPAIR_RATIO)):
         monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 0)
         monkeypatch.setattr(frame, "FIELD_PAYBACK", payback)
+        monkeypatch.setattr(frame, "REPAIR_RATIO", ratio)
         counts = []
-        assert _rows(config, seeds, counts) == plain, (config, payback)
+        assert _rows(config, seeds, counts) == plain, (config, payback, ratio)
         assert counts[0]["plain"] > 0
         if payback == 0:
             assert counts[0]["fields"] > 0 and counts[0]["guided"] > 0
-            guided_counts = counts[0]
+            if ratio == 0:
+                repaired = counts[0]["repaired"]
+            else:
+                guided_counts = counts[0]
         else:
             assert counts[0]["fields"] == counts[0]["guided"] == counts[0]["kept"] == 0
-    return guided_counts
+            assert counts[0]["repairs"] == counts[0]["repaired"] == 0
+    return guided_counts, repaired
 
 
 def _rows(config, seeds, counts=None):
@@ -61,22 +73,86 @@ def _rows(config, seeds, counts=None):
 @pytest.mark.parametrize("selector,maze,params,options", CASES,
                          ids=[f"{s}-{m}-{i}" for i, (s, m, _, _) in enumerate(CASES)])
 def test_guided_searches_give_the_runs_of_plain_searches(monkeypatch, selector, maze, params, options):
+    repaired = 0
     for agents in (1, 4, 9):
         config = ExperimentConfig(selector=selector, agents=agents, size=30, obstacle_prob=0.85,
                                   maze_generator=maze, maze_params=params, options=options)
-        counts = _assert_guided_like_plain(monkeypatch, config)
+        counts, cells = _assert_guided_like_plain(monkeypatch, config)
         assert counts["kept"] > 0, (selector, maze, agents)
+        repaired += cells
+    assert repaired > 0
 
 
 def test_kept_paths_in_crowds_and_with_failures(monkeypatch):
     # many agents in a small open maze (marks that come and go on the paths' cells), and agents
     # that fail (their maps, fields and kept paths dropped)
     crowd = ExperimentConfig(selector="cu-lvp", agents=16, size=20, obstacle_prob=0.15)
-    assert _assert_guided_like_plain(monkeypatch, crowd, seeds=range(4))["kept"] > 0
+    counts, repaired = _assert_guided_like_plain(monkeypatch, crowd, seeds=range(4))
+    assert counts["kept"] > 0 and repaired > 0
     failing = ExperimentConfig(selector="cu-lvp", agents=6, size=30, maze_generator="corridors",
                                maze_params={"width": 2}, faults="dropout",
                                faults_params={"rate": 0.01})
-    assert _assert_guided_like_plain(monkeypatch, failing, seeds=range(3))["kept"] > 0
+    counts, repaired = _assert_guided_like_plain(monkeypatch, failing, seeds=range(3))
+    assert counts["kept"] > 0 and repaired > 0
+
+
+def _fresh_field(known, steps_off, limit, goal):
+    # the goal field built afresh on an agent's map: BFS distances from the goal through the
+    # cells that are not walls and not stepped off more than limit times (-1 elsewhere)
+    h, w = known.shape
+    field = np.full(h * w, -1)
+    field[goal] = 0
+    todo = deque([goal])
+    while todo:
+        x = todo.popleft()
+        for y in (x + w, x - w, x + 1, x - 1):
+            r, cc = divmod(y, w)
+            if field[y] < 0 and known[r, cc] != 1 and (limit is None or steps_off[r, cc] <= limit):
+                field[y] = field[x] + 1
+                todo.append(y)
+    return field
+
+
+@pytest.mark.parametrize("maze,params,agents", [("corridors", {"width": 2}, 4), ("paper", {}, 6),
+                                                ("rooms", {}, 3)])
+@pytest.mark.parametrize("ratio", [0, frame.REPAIR_RATIO])
+def test_goal_fields_are_bounds_and_repaired_fields_fresh_distances(monkeypatch, maze, params,
+                                                                    agents, ratio):
+    # runs stopped at many rounds, with a field for every search that reaches its goal, and
+    # each field repaired before every guided search (ratio 0) or after a costly one: a field
+    # with no cell come to block since it was built or repaired holds the distances of a field
+    # built afresh on the agent's map as it is; every field is a lower bound of them and -1
+    # wherever they are (a cell that blocks, or out of the goal's reach)
+    monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 0)
+    monkeypatch.setattr(frame, "FIELD_PAYBACK", 0)
+    monkeypatch.setattr(frame, "REPAIR_RATIO", ratio)
+    exact = slack = repairs = 0
+    for cap in range(3, 80, 7):
+        config = ExperimentConfig(selector="cu-lvp", agents=agents, size=30, obstacle_prob=0.85,
+                                  maze_generator=maze, maze_params=params,
+                                  options=ModelOptions(round_cap=cap))
+        engines = []
+        run_batch(config, [cap], engine_hook=engines.append)
+        loop, state = engines[0]._loop, engines[0].s
+        repairs += loop.search_counts()["repairs"]
+        goals = loop.segment("frame.field_goal")[0]
+        fields = loop.segment("frame.goal_field")[0].reshape(agents, -1)
+        pending = loop.segment("frame.field_pending_count")[0]
+        for a in range(agents):
+            if goals[a] < 0:
+                continue
+            fresh = _fresh_field(state.known[0, a], state.steps_off[0, a], 4, goals[a])
+            field = fields[a]
+            if pending[a] == 0:
+                assert np.array_equal(field, fresh), (maze, cap, a)
+                exact += 1
+            else:
+                assert np.all(field[fresh < 0] < 0), (maze, cap, a)
+                assert np.all(field <= fresh), (maze, cap, a)
+                slack += int(np.any(field != fresh))
+    assert exact > 0
+    if ratio == 0:
+        assert repairs > 0 and slack > 0
 
 
 def test_searches_are_guided_from_the_papers_grids_up():
@@ -84,7 +160,7 @@ def test_searches_are_guided_from_the_papers_grids_up():
     engines = []
     run_batch(small, [0], engine_hook=engines.append)
     assert engines[0]._loop.guided is False
-    assert engines[0]._loop.search_counts() == {"guided": 0, "plain": 0, "fields": 0, "kept": 0}
+    assert set(engines[0]._loop.search_counts().values()) == {0}
     for size in (30, 64):  # 31 x 31 = 961 cells, the paper's grids, and up: guided
         large = ExperimentConfig(selector="cu-lvp", agents=2, size=size,
                                  options=ModelOptions(round_cap=20))

@@ -52,7 +52,7 @@ _EXCLUSIVE_LOCK = threading.Lock()
 FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "keep_central",
               "limit", "reset_stuck", "use_prank", "union", "stop_when_idle", "round_cap",
               "curve_cap", "set_table", "idle_limit", "do_start", "start_reselect", "n_agents",
-              "h", "w", "guided", "field_payback", "stall_rounds")
+              "h", "w", "guided", "field_payback", "repair_ratio", "stall_rounds")
 
 # guided path searches (see _FrameScratch): whole goal-mode runs on grids of at least
 # GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
@@ -63,8 +63,16 @@ FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "ke
 # they keep plain searches (the README's figures)
 GUIDED_MIN_CELLS = 512
 FIELD_PAYBACK = 2
-#: what the guided searches' counts count (WholeRun.search_counts)
-SEARCH_COUNTS = ("guided", "plain", "fields", "kept")
+# a guided search that reaches more than REPAIR_RATIO cells for each step of its path marks its
+# field slack, and the agent's next guided search repairs the field first (field_repair): on the
+# 512 x 512 corridors target most of the guided searches' cost came from a few fields left far
+# below the distances by walls learned since; repairing before every guided search costs far
+# more than it saves (the README's figures)
+REPAIR_RATIO = 16
+#: what the guided searches' counts count (WholeRun.search_counts): guided and plain searches,
+#: fields built, steps on kept paths, field repairs and the cells they changed, and the cells
+#: the guided searches reached
+SEARCH_COUNTS = ("guided", "plain", "fields", "kept", "repairs", "repaired", "labelled")
 
 class _FrameScratch:
     """The frame's own scratch segments (role ``frame``), beside the forms'.
@@ -114,7 +122,11 @@ class _FrameScratch:
     search, reaching about the cells near shortest paths instead of every nearer cell). A cell
     that comes to block later (a wall learned, a count over the limit) is set to -1 in the field
     at once (``unfield``), so a guided search tests the agent marks alone (on the map's mark
-    bitset), not the map and the counts.
+    bitset), not the map and the counts; it is listed in ``field_pending``
+    (``field_pending_count``; -1: more than its room), and when the agent's last guided search
+    was costly (``field_slack``: it reached more than ``REPAIR_RATIO`` cells a step of its
+    path), its next one first repairs the field to the distances on the map as it is
+    (``field_repair``).
     ``field_bucket``: that search's two levels.
     Kept paths (with the goal fields): ``path_cells`` per agent, the path its last guided
     search traced (``path_len`` cells, from its first step to the goal; -1: none kept), from
@@ -134,7 +146,9 @@ class _FrameScratch:
                 "path_src": (np.int32, agents, -1),
                 "path_marks": (np.int32, agents * own_mark_cap(agents) if guided else 0, 0),
                 "path_mark_count": (np.int32, agents, 0),
-                "search_counts": (np.int32, len(SEARCH_COUNTS), 0),
+                "field_pending": (np.int32, agents * field_pending_cap(h * w) if guided else 0, 0),
+                "field_pending_count": (np.int32, agents, 0), "field_slack": (np.int32, agents, 0),
+                "search_counts": (np.int64, len(SEARCH_COUNTS), 0),
                 "learned": (np.int32, agents * h * w, 0), "learned_count": (np.int32, agents, 0),
                 "pushed": (np.int32, agents, -1), "pair_seen": (np.int64, agents * agents, -1),
                 "region_fp": (np.int64, agents, 0), "plan_dist": (np.int32, h * w, -1),
@@ -148,6 +162,12 @@ class _FrameScratch:
                 "near_ready": (np.int32, 1, 0),
                 "dist_cells": (np.int32, h * w, 0), "dist_count": (np.int32, 1, -1),
                 "taken_cells": (np.int32, 2 * agents + 2, 0), "taken_count": (np.int32, 1, -1)}
+
+
+def field_pending_cap(cells: int) -> int:
+    """The entries of one agent's ``field_pending`` list (more come to block before a repair:
+    the field is built again instead)."""
+    return 64 + cells // 16
 
 
 def own_mark_cap(agents: int) -> int:
@@ -306,18 +326,35 @@ def _core() -> SimpleNamespace:
                 c.p32[count] = -1
 
     @ti.func
+    def field_pending_room(c: ti.template()):
+        # the entries of one agent's field_pending list (field_pending_cap)
+        return 64 + (c.hw >> 4)
+
+    @ti.func
     def unfield(c: ti.template(), n, a, x):
         # cell x has come to block on agent a's map (a wall, or over the revisit limit): -1 in
-        # a's goal field when it has one, so a guided search tests agent marks only
+        # a's goal field when it has one, so a guided search tests agent marks only; listed in
+        # field_pending for the field's repair (field_repair) when it was open there (-1 in
+        # the count: more than the list's room)
         if ti.static(hasattr(c, "seg_at")):
             if c.p32[k.seg(c, "frame.field_goal", n) + a] >= 0:
-                c.p32[k.seg(c, "frame.goal_field", n) + a * c.hw + x] = -1
+                fx = k.seg(c, "frame.goal_field", n) + a * c.hw + x
+                if c.p32[fx] >= 0:
+                    c.p32[fx] = -1
+                    count = k.seg(c, "frame.field_pending_count", n) + a
+                    m = c.p32[count]
+                    if 0 <= m < field_pending_room(c):
+                        c.p32[k.seg(c, "frame.field_pending", n) + a * field_pending_room(c) + m] = x
+                        c.p32[count] = m + 1
+                    else:
+                        c.p32[count] = -1
 
     @ti.func
     def drop_field(c: ti.template(), n, a):
         # agent a's goal field is dropped, and with it the path its guided search kept
         c.p32[k.seg(c, "frame.field_goal", n) + a] = -1
         c.p32[k.seg(c, "frame.path_len", n) + a] = -1
+        c.p32[k.seg(c, "frame.field_pending_count", n) + a] = 0
 
     @ti.func
     def agent_words(c: ti.template(), n, a):
@@ -713,6 +750,7 @@ def _core() -> SimpleNamespace:
 
     _BASE["core"] = got = SimpleNamespace(
         log_word=log_word, learn=learn, unfield=unfield, drop_field=drop_field,
+        field_pending_room=field_pending_room,
         agent_words=agent_words, marks_of=marks_of, mark_list=mark_list,
         own_mark_room=own_mark_room,
         take_word=take_word, catch_up=catch_up,
@@ -748,6 +786,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     learn, catch_up, marks_of = core.learn, core.catch_up, core.marks_of
     unfield, drop_field, agent_words = core.unfield, core.drop_field, core.agent_words
     mark_list, own_mark_room = core.mark_list, core.own_mark_room
+    field_pending_room = core.field_pending_room
     forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
     mark, unlist_marks = core.mark, core.unlist_marks
     close_round = core.close_round
@@ -1146,6 +1185,121 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         tail += 1
             c.p32[k.seg(c, "frame.field_goal", n) + i] = g
             c.p32[k.seg(c, "frame.path_len", n) + i] = -1  # a path kept with the old field
+            c.p32[k.seg(c, "frame.field_pending_count", n) + i] = 0
+            c.p32[k.seg(c, "frame.field_slack", n) + i] = 0
+
+        @ti.func
+        def lost_support(c: ti.template(), fb, v, qb, count):
+            # the repair's first pass at cell v of a goal field (at fb): when v (open, not the
+            # goal) has no neighbour one nearer the goal left, its distance grows: v is marked
+            # (-2 - its distance) and listed in c.queue[qb + count:]; returns the list's count
+            dv = c.p32[fb + v]
+            if dv > 0:
+                held = 0
+                for kn in ti.static(range(4)):
+                    if c.p32[fb + k.neighbour(v, c.w, kn)] == dv - 1:
+                        held = 1
+                if held == 0:
+                    c.p32[fb + v] = -2 - dv
+                    c.queue[qb + count] = v
+                    count += 1
+            return count
+
+        @ti.func
+        def field_repair(c: ti.template(), n, i):
+            # after a costly guided search (field_slack), agent i's goal field made the
+            # distances on its map as it is now, from the cells that have come to block since
+            # it was built or last repaired (field_pending; else the field stays a lower
+            # bound, exact but for those cells' effect, and waits for more): the
+            # cells whose distance grows are those left with no neighbour one nearer whose
+            # distance holds (found from the blocked cells outwards, each looked at again when
+            # a nearer neighbour is found to grow); their new distances, which exceed the old
+            # by an even excess of at least 2 (the grid is bipartite), are a search by excess
+            # from those next to a cell that holds (excess 2): a step to a neighbour one
+            # farther in the old field keeps the excess, one nearer adds 2, so the search has
+            # two levels, like plan_guided's. The field is built again when more cells came to
+            # block than the list holds, and dropped when its goal has come to block
+            hw = c.hw
+            w = c.w
+            count_at = k.seg(c, "frame.field_pending_count", n) + i
+            m = c.p32[count_at]
+            if m != 0 and (m < 0 or c.p32[k.seg(c, "frame.field_slack", n) + i] != 0):
+                g = c.p32[k.seg(c, "frame.field_goal", n) + i]
+                fb = k.seg(c, "frame.goal_field", n) + i * hw
+                counts = k.seg(c, "frame.search_counts", n)
+                if c.p32[fb + g] < 0:
+                    drop_field(c, n, i)
+                elif m < 0:
+                    field_build(c, n, i, g)
+                    c.p64[counts + 2] += 1
+                else:
+                    qb = n * (hw + 1)
+                    pb = k.seg(c, "frame.field_pending", n) + i * field_pending_room(c)
+                    grown = 0
+                    for t in range(m):
+                        x = c.p32[pb + t]
+                        for kn in ti.static(range(4)):
+                            grown = lost_support(c, fb, k.neighbour(x, w, kn), qb, grown)
+                    head = 0
+                    while head < grown:
+                        a = c.queue[qb + head]
+                        head += 1
+                        farther = -1 - c.p32[fb + a]  # a's old distance + 1
+                        for kn in ti.static(range(4)):
+                            v = k.neighbour(a, w, kn)
+                            if c.p32[fb + v] == farther:
+                                grown = lost_support(c, fb, v, qb, grown)
+                    db = k.seg(c, "frame.plan_dist", n)  # the excesses (-1 at entry and exit)
+                    bb = k.seg(c, "frame.field_bucket", n)
+                    now = 0
+                    for t in range(grown):
+                        a = c.queue[qb + t]
+                        held = 0
+                        for kn in ti.static(range(4)):
+                            if c.p32[fb + k.neighbour(a, w, kn)] >= 0:
+                                held = 1
+                        if held != 0:
+                            c.p32[db + a] = 2
+                            c.p32[bb + now] = a
+                            now += 1
+                    level = 2
+                    while now > 0:
+                        later = 0
+                        while now > 0:
+                            now -= 1
+                            a = c.p32[bb + now]
+                            da = -2 - c.p32[fb + a]
+                            ea = c.p32[db + a]
+                            for kn in ti.static(range(4)):
+                                j = k.neighbour(a, w, kn)
+                                fj = c.p32[fb + j]
+                                if fj <= -2:
+                                    ej = ea + 2
+                                    if -2 - fj == da + 1:
+                                        ej = ea
+                                    dj = c.p32[db + j]
+                                    if dj < 0 or ej < dj:
+                                        c.p32[db + j] = ej
+                                        if ej == level:
+                                            c.p32[bb + now] = j
+                                            now += 1
+                                        else:
+                                            c.p32[bb + hw + later] = j
+                                            later += 1
+                        level += 2
+                        for t in range(later):  # the next level: the cells not since lowered
+                            j = c.p32[bb + hw + t]
+                            if c.p32[db + j] == level:
+                                c.p32[bb + now] = j
+                                now += 1
+                    for t in range(grown):
+                        a = c.queue[qb + t]
+                        e = c.p32[db + a]
+                        c.p32[fb + a] = ti.select(e >= 0, -2 - c.p32[fb + a] + e, -1)
+                        c.p32[db + a] = -1
+                    c.p32[count_at] = 0
+                    c.p64[counts + 4] += 1
+                    c.p64[counts + 5] += grown
 
         @ti.func
         def keep_path(c: ti.template(), n, i, s0, goal_dist):
@@ -1258,35 +1412,41 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             if ti.static(guided):
                 if c.guided != 0 and c.p32[k.seg(c, "frame.field_goal", n) + i] == g:
                     with_field = 1
-            if with_field != 0:
                 s0 = sr * c.w + sc
                 kept = -1
-                if g != s0:
+                if with_field != 0 and g != s0:
                     kept = kept_step(c, n, i, s0)
-                if kept >= 0:
-                    nr = ti.raw_div(kept, c.w)
-                    nc = kept - nr * c.w
-                    c.p32[k.seg(c, "frame.search_counts", n) + 3] += 1
-                else:
+                    if kept >= 0:
+                        nr = ti.raw_div(kept, c.w)
+                        nc = kept - nr * c.w
+                        c.p64[k.seg(c, "frame.search_counts", n) + 3] += 1
+                    else:
+                        field_repair(c, n, i)
+                        if c.p32[k.seg(c, "frame.field_goal", n) + i] != g:
+                            with_field = 0  # its goal has come to block: a plain search
+                if with_field != 0 and kept < 0:
                     ua = agent_words(c, n, i)
-                    nr, nc, goal_dist, _ = k.plan_guided(
+                    nr, nc, goal_dist, labelled = k.plan_guided(
                         c.twos, ua, c.p32, plan_db, c.queue, qb, c.p32,
                         k.seg(c, "frame.goal_field", n) + i * hw, c.p32,
                         k.seg(c, "frame.field_bucket", n), sr, sc, gr, gc, c.order, c.prank,
                         n * hw, c.use_prank, c.h, c.w, c.p32, k.seg(c, "frame.path_cells", n) + i * hw)
                     keep_path(c, n, i, s0, goal_dist)
-                    c.p32[k.seg(c, "frame.search_counts", n)] += 1
-            else:
+                    c.p64[k.seg(c, "frame.search_counts", n)] += 1
+                    c.p64[k.seg(c, "frame.search_counts", n) + 6] += labelled
+                    c.p32[k.seg(c, "frame.field_slack", n) + i] = ti.select(
+                        labelled > c.repair_ratio * (goal_dist + 1), 1, 0)
+            if with_field == 0:
                 nr, nc, goal_dist, reached = k.plan(
                     c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc, gr, gc,
                     c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
                 if ti.static(guided):
                     if c.guided != 0:
-                        c.p32[k.seg(c, "frame.search_counts", n) + 1] += 1
+                        c.p64[k.seg(c, "frame.search_counts", n) + 1] += 1
                         if goal_dist > 0 and ti.cast(reached, ti.i64) * goal_dist >= \
                                 ti.cast(c.field_payback, ti.i64) * hw:
                             field_build(c, n, i, g)
-                            c.p32[k.seg(c, "frame.search_counts", n) + 2] += 1
+                            c.p64[k.seg(c, "frame.search_counts", n) + 2] += 1
             return nr, nc
 
         @ti.func
@@ -1552,11 +1712,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 start_reselect = ints[ti.static(fi("start_reselect"))]
                 guided = ints[ti.static(fi("guided"))]
                 field_payback = ints[ti.static(fi("field_payback"))]
+                repair_ratio = ints[ti.static(fi("repair_ratio"))]
                 n_agents = ints[ti.static(fi("n_agents"))]
                 h = ints[ti.static(fi("h"))]
                 w = ints[ti.static(fi("w"))]
                 whole_goal_run(context(
-                    guided=guided, field_payback=field_payback,
+                    guided=guided, field_payback=field_payback, repair_ratio=repair_ratio,
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, union=union, stop_when_idle=stop_when_idle,
@@ -1800,7 +1961,7 @@ class _Part:
         b, a, h, w = self.shape
         ints, floats = self.kernels.layout.scalars(
             {**frame, "n_agents": a, "h": h, "w": w, "guided": int(self.guided),
-             "field_payback": FIELD_PAYBACK}, self.forms)
+             "field_payback": FIELD_PAYBACK, "repair_ratio": REPAIR_RATIO}, self.forms)
         return (ints, floats) + self.scratch.args()
 
 
@@ -2065,12 +2226,20 @@ class WholeRun(_Part):
 
     def search_counts(self) -> dict[str, int]:
         """The agent steps' path searches over the batch since this launcher was made: ``guided``
-        (by a goal field), ``plain``, and the goal ``fields`` built (all 0 unless guided)."""
+        (by a goal field), ``plain``, the goal ``fields`` built, the steps ``kept`` on a path,
+        the fields' ``repairs`` and the cells they ``repaired`` (all 0 unless guided)."""
         m = len(SEARCH_COUNTS)
         at = self.kernels.layout.seg_at["frame.search_counts"]
         start = int(self.scratch.layout[2 * at])
-        counts = self.scratch.pools["int32"][start:start + m * self.shape[0]].reshape(-1, m).sum(axis=0)
+        counts = self.scratch.pools["int64"][start:start + m * self.shape[0]].reshape(-1, m).sum(axis=0)
         return dict(zip(SEARCH_COUNTS, (int(v) for v in counts)))
+
+    def segment(self, name: str, pool: str = "int32") -> np.ndarray:
+        """Scratch segment ``name`` ("role.name", in pool ``pool``) as ``(B, length)``: each
+        run's part (a view, for tests and diagnostics)."""
+        at = self.kernels.layout.seg_at[name]
+        start, length = int(self.scratch.layout[2 * at]), int(self.scratch.layout[2 * at + 1])
+        return self.scratch.pools[pool][start:start + length * self.shape[0]].reshape(self.shape[0], -1)
 
     def _alive(self) -> np.ndarray | None:
         """The scratch segment ``faults.alive`` (``B * A`` int8), or ``None`` without a fault
