@@ -1206,26 +1206,103 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             return count
 
         @ti.func
+        def grown_cells(c: ti.template(), n, i, m, fb, qb):
+            # the repair's first pass over agent i's goal field (at fb) after its m listed
+            # cells came to block: the cells whose distance grows, those left with no neighbour
+            # one nearer whose distance holds (lost_support), found from the blocked cells
+            # outwards, each looked at again when a nearer neighbour is found to grow; they are
+            # marked and listed in c.queue[qb:]; returns their count
+            w = c.w
+            pb = k.seg(c, "frame.field_pending", n) + i * field_pending_room(c)
+            grown = 0
+            for t in range(m):
+                x = c.p32[pb + t]
+                for kn in ti.static(range(4)):
+                    grown = lost_support(c, fb, k.neighbour(x, w, kn), qb, grown)
+            head = 0
+            while head < grown:
+                a = c.queue[qb + head]
+                head += 1
+                farther = -1 - c.p32[fb + a]  # a's old distance + 1
+                for kn in ti.static(range(4)):
+                    v = k.neighbour(a, w, kn)
+                    if c.p32[fb + v] == farther:
+                        grown = lost_support(c, fb, v, qb, grown)
+            return grown
+
+        @ti.func
+        def regrow(c: ti.template(), n, fb, qb, grown):
+            # the repair's second pass: the new distances of the grown cells listed in
+            # c.queue[qb:] (marked in the field at fb), which exceed the old by an even excess
+            # of at least 2 (the grid is bipartite): a search by excess from the grown cells
+            # next to a cell that holds (excess 2), where a step to a neighbour one farther in
+            # the old field keeps the excess and one nearer adds 2, so the search has two
+            # levels, like plan_guided's (the excesses in plan_dist, -1 at entry and exit;
+            # the levels in field_bucket); a cell it never reaches is out of the goal's reach
+            hw = c.hw
+            w = c.w
+            db = k.seg(c, "frame.plan_dist", n)
+            bb = k.seg(c, "frame.field_bucket", n)
+            now = 0
+            for t in range(grown):
+                a = c.queue[qb + t]
+                held = 0
+                for kn in ti.static(range(4)):
+                    if c.p32[fb + k.neighbour(a, w, kn)] >= 0:
+                        held = 1
+                if held != 0:
+                    c.p32[db + a] = 2
+                    c.p32[bb + now] = a
+                    now += 1
+            level = 2
+            while now > 0:
+                later = 0
+                while now > 0:
+                    now -= 1
+                    a = c.p32[bb + now]
+                    da = -2 - c.p32[fb + a]
+                    ea = c.p32[db + a]
+                    for kn in ti.static(range(4)):
+                        j = k.neighbour(a, w, kn)
+                        fj = c.p32[fb + j]
+                        if fj <= -2:
+                            ej = ea + 2
+                            if -2 - fj == da + 1:
+                                ej = ea
+                            dj = c.p32[db + j]
+                            if dj < 0 or ej < dj:
+                                c.p32[db + j] = ej
+                                if ej == level:
+                                    c.p32[bb + now] = j
+                                    now += 1
+                                else:
+                                    c.p32[bb + hw + later] = j
+                                    later += 1
+                level += 2
+                for t in range(later):  # the next level: the cells not since lowered
+                    j = c.p32[bb + hw + t]
+                    if c.p32[db + j] == level:
+                        c.p32[bb + now] = j
+                        now += 1
+            for t in range(grown):
+                a = c.queue[qb + t]
+                e = c.p32[db + a]
+                c.p32[fb + a] = ti.select(e >= 0, -2 - c.p32[fb + a] + e, -1)
+                c.p32[db + a] = -1
+
+        @ti.func
         def field_repair(c: ti.template(), n, i):
             # after a costly guided search (field_slack), agent i's goal field made the
             # distances on its map as it is now, from the cells that have come to block since
             # it was built or last repaired (field_pending; else the field stays a lower
-            # bound, exact but for those cells' effect, and waits for more): the
-            # cells whose distance grows are those left with no neighbour one nearer whose
-            # distance holds (found from the blocked cells outwards, each looked at again when
-            # a nearer neighbour is found to grow); their new distances, which exceed the old
-            # by an even excess of at least 2 (the grid is bipartite), are a search by excess
-            # from those next to a cell that holds (excess 2): a step to a neighbour one
-            # farther in the old field keeps the excess, one nearer adds 2, so the search has
-            # two levels, like plan_guided's. The field is built again when more cells came to
-            # block than the list holds, and dropped when its goal has come to block
-            hw = c.hw
-            w = c.w
+            # bound, exact but for those cells' effect, and waits for more): grown_cells, then
+            # regrow. The field is built again when more cells came to block than the list
+            # holds, and dropped when its goal has come to block
             count_at = k.seg(c, "frame.field_pending_count", n) + i
             m = c.p32[count_at]
             if m != 0 and (m < 0 or c.p32[k.seg(c, "frame.field_slack", n) + i] != 0):
                 g = c.p32[k.seg(c, "frame.field_goal", n) + i]
-                fb = k.seg(c, "frame.goal_field", n) + i * hw
+                fb = k.seg(c, "frame.goal_field", n) + i * c.hw
                 counts = k.seg(c, "frame.search_counts", n)
                 if c.p32[fb + g] < 0:
                     drop_field(c, n, i)
@@ -1233,70 +1310,9 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     field_build(c, n, i, g)
                     c.p64[counts + 2] += 1
                 else:
-                    qb = n * (hw + 1)
-                    pb = k.seg(c, "frame.field_pending", n) + i * field_pending_room(c)
-                    grown = 0
-                    for t in range(m):
-                        x = c.p32[pb + t]
-                        for kn in ti.static(range(4)):
-                            grown = lost_support(c, fb, k.neighbour(x, w, kn), qb, grown)
-                    head = 0
-                    while head < grown:
-                        a = c.queue[qb + head]
-                        head += 1
-                        farther = -1 - c.p32[fb + a]  # a's old distance + 1
-                        for kn in ti.static(range(4)):
-                            v = k.neighbour(a, w, kn)
-                            if c.p32[fb + v] == farther:
-                                grown = lost_support(c, fb, v, qb, grown)
-                    db = k.seg(c, "frame.plan_dist", n)  # the excesses (-1 at entry and exit)
-                    bb = k.seg(c, "frame.field_bucket", n)
-                    now = 0
-                    for t in range(grown):
-                        a = c.queue[qb + t]
-                        held = 0
-                        for kn in ti.static(range(4)):
-                            if c.p32[fb + k.neighbour(a, w, kn)] >= 0:
-                                held = 1
-                        if held != 0:
-                            c.p32[db + a] = 2
-                            c.p32[bb + now] = a
-                            now += 1
-                    level = 2
-                    while now > 0:
-                        later = 0
-                        while now > 0:
-                            now -= 1
-                            a = c.p32[bb + now]
-                            da = -2 - c.p32[fb + a]
-                            ea = c.p32[db + a]
-                            for kn in ti.static(range(4)):
-                                j = k.neighbour(a, w, kn)
-                                fj = c.p32[fb + j]
-                                if fj <= -2:
-                                    ej = ea + 2
-                                    if -2 - fj == da + 1:
-                                        ej = ea
-                                    dj = c.p32[db + j]
-                                    if dj < 0 or ej < dj:
-                                        c.p32[db + j] = ej
-                                        if ej == level:
-                                            c.p32[bb + now] = j
-                                            now += 1
-                                        else:
-                                            c.p32[bb + hw + later] = j
-                                            later += 1
-                        level += 2
-                        for t in range(later):  # the next level: the cells not since lowered
-                            j = c.p32[bb + hw + t]
-                            if c.p32[db + j] == level:
-                                c.p32[bb + now] = j
-                                now += 1
-                    for t in range(grown):
-                        a = c.queue[qb + t]
-                        e = c.p32[db + a]
-                        c.p32[fb + a] = ti.select(e >= 0, -2 - c.p32[fb + a] + e, -1)
-                        c.p32[db + a] = -1
+                    qb = n * (c.hw + 1)
+                    grown = grown_cells(c, n, i, m, fb, qb)
+                    regrow(c, n, fb, qb, grown)
                     c.p32[count_at] = 0
                     c.p64[counts + 4] += 1
                     c.p64[counts + 5] += grown
