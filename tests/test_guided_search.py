@@ -141,7 +141,8 @@ def test_goal_fields_are_bounds_and_repaired_fields_fresh_distances(monkeypatch,
         for a in range(agents):
             if goals[a] < 0:
                 continue
-            fresh = _fresh_field(state.known[0, a], state.steps_off[0, a], 4, goals[a])
+            fresh = _fresh_field(state.known[0, a], state.steps_off[0, a],
+                                 config.options.revisit_limit, goals[a])
             field = fields[a]
             if pending[a] == 0:
                 assert np.array_equal(field, fresh), (maze, cap, a)
@@ -160,7 +161,7 @@ def test_searches_are_guided_from_the_papers_grids_up():
     engines = []
     run_batch(small, [0], engine_hook=engines.append)
     assert engines[0]._loop.guided is False
-    assert set(engines[0]._loop.search_counts().values()) == {0}
+    assert engines[0]._loop.search_counts() == dict.fromkeys(frame.SEARCH_COUNTS, 0)
     for size in (30, 64):  # 31 x 31 = 961 cells, the paper's grids, and up: guided
         large = ExperimentConfig(selector="cu-lvp", agents=2, size=size,
                                  options=ModelOptions(round_cap=20))

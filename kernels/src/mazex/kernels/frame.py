@@ -2243,11 +2243,9 @@ class WholeRun(_Part):
     def search_counts(self) -> dict[str, int]:
         """The agent steps' path searches over the batch since this launcher was made: ``guided``
         (by a goal field), ``plain``, the goal ``fields`` built, the steps ``kept`` on a path,
-        the fields' ``repairs`` and the cells they ``repaired`` (all 0 unless guided)."""
-        m = len(SEARCH_COUNTS)
-        at = self.kernels.layout.seg_at["frame.search_counts"]
-        start = int(self.scratch.layout[2 * at])
-        counts = self.scratch.pools["int64"][start:start + m * self.shape[0]].reshape(-1, m).sum(axis=0)
+        the fields' ``repairs``, the cells they ``repaired`` and the cells the guided searches
+        ``labelled`` (all 0 unless guided)."""
+        counts = self.segment("frame.search_counts", "int64").sum(axis=0)
         return dict(zip(SEARCH_COUNTS, (int(v) for v in counts)))
 
     def segment(self, name: str, pool: str = "int32") -> np.ndarray:
