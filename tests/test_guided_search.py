@@ -7,7 +7,8 @@ tests switch guided searches on for small grids (a field for every search that r
 or for none) and compare every metric, the coverage curve included, with the same runs without
 them; they also check that the guided searches ran, that agents walked kept paths (the next
 cell of the path a guided search traced, taken without a search while a search would trace the
-same: ``kept_step`` in ``mazex.kernels.frame``), and that a field repaired after cells came to
+same: ``kept_step`` in ``mazex.kernels.frame``), that agents whose kept path blocked ahead
+stepped on without a search (``detour_step``), and that a field repaired after cells came to
 block holds the distances a field built afresh would (``field_repair``).
 """
 
@@ -33,31 +34,40 @@ CASES = [
 
 def _assert_guided_like_plain(monkeypatch, config, seeds=(0, 1, 2)):
     """The runs of ``config`` with a goal field for every search that reaches its goal (each
-    repaired before every guided search, or as shipped), and with none, equal its runs without
-    guided searches; returns the search counts of the first run as shipped and the cells
-    repaired in the first run with repairs before every guided search."""
+    repaired before every guided search and blocked kept paths followed from depth 2, or as
+    shipped, or as shipped but blocked kept paths left for a search), and with none, equal its
+    runs without guided searches; returns the search counts of the first run as shipped (with
+    ``detoured_from_2``, the steps on blocked kept paths from depth 2) and the cells repaired in
+    the first run with repairs before every guided search."""
     seeds = list(seeds)
     monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 10**9)
     plain = _rows(config, seeds)
     guided_counts = repaired = None
-    # a goal field for every search, repaired before every guided search or after a costly
-    # one, or no field
-    for payback, ratio in ((0, 0), (0, frame.REPAIR_RATIO), (10**6, frame.REPAIR_RATIO)):
+    # a goal field for every search, repaired before every guided search and blocked kept
+    # paths followed from depth 2, or as shipped, or without following blocked kept paths;
+    # or no field
+    modes = ((0, 0, 2), (0, frame.REPAIR_RATIO, frame.DETOUR_LEVEL), (0, frame.REPAIR_RATIO, 0),
+             (10**6, frame.REPAIR_RATIO, frame.DETOUR_LEVEL))
+    for payback, ratio, level in modes:
         monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 0)
         monkeypatch.setattr(frame, "FIELD_PAYBACK", payback)
         monkeypatch.setattr(frame, "REPAIR_RATIO", ratio)
+        monkeypatch.setattr(frame, "DETOUR_LEVEL", level)
         counts = []
-        assert _rows(config, seeds, counts) == plain, (config, payback, ratio)
+        assert _rows(config, seeds, counts) == plain, (config, payback, ratio, level)
         assert counts[0]["plain"] > 0
         if payback == 0:
             assert counts[0]["fields"] > 0 and counts[0]["guided"] > 0
             if ratio == 0:
                 repaired = counts[0]["repaired"]
+                detoured = counts[0]["detoured"]
+            elif level > 0:
+                guided_counts = dict(counts[0], detoured_from_2=detoured)
             else:
-                guided_counts = counts[0]
+                assert counts[0]["detoured"] == 0
         else:
             assert counts[0]["fields"] == counts[0]["guided"] == counts[0]["kept"] == 0
-            assert counts[0]["repairs"] == counts[0]["repaired"] == 0
+            assert counts[0]["repairs"] == counts[0]["repaired"] == counts[0]["detoured"] == 0
     return guided_counts, repaired
 
 
@@ -73,14 +83,15 @@ def _rows(config, seeds, counts=None):
 @pytest.mark.parametrize("selector,maze,params,options", CASES,
                          ids=[f"{s}-{m}-{i}" for i, (s, m, _, _) in enumerate(CASES)])
 def test_guided_searches_give_the_runs_of_plain_searches(monkeypatch, selector, maze, params, options):
-    repaired = 0
+    repaired = detoured = 0
     for agents in (1, 4, 9):
         config = ExperimentConfig(selector=selector, agents=agents, size=30, obstacle_prob=0.85,
                                   maze_generator=maze, maze_params=params, options=options)
         counts, cells = _assert_guided_like_plain(monkeypatch, config)
         assert counts["kept"] > 0, (selector, maze, agents)
         repaired += cells
-    assert repaired > 0
+        detoured += counts["detoured_from_2"]
+    assert repaired > 0 and detoured > 0
 
 
 def test_kept_paths_in_crowds_and_with_failures(monkeypatch):
@@ -89,11 +100,13 @@ def test_kept_paths_in_crowds_and_with_failures(monkeypatch):
     crowd = ExperimentConfig(selector="cu-lvp", agents=16, size=20, obstacle_prob=0.15)
     counts, repaired = _assert_guided_like_plain(monkeypatch, crowd, seeds=range(4))
     assert counts["kept"] > 0 and repaired > 0
+    assert counts["detoured"] > 0
     failing = ExperimentConfig(selector="cu-lvp", agents=6, size=30, maze_generator="corridors",
                                maze_params={"width": 2}, faults="dropout",
                                faults_params={"rate": 0.01})
     counts, repaired = _assert_guided_like_plain(monkeypatch, failing, seeds=range(3))
     assert counts["kept"] > 0 and repaired > 0
+    assert counts["detoured"] > 0
 
 
 def _fresh_field(known, steps_off, limit, goal):

@@ -52,7 +52,7 @@ _EXCLUSIVE_LOCK = threading.Lock()
 FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "keep_central",
               "limit", "reset_stuck", "use_prank", "union", "stop_when_idle", "round_cap",
               "curve_cap", "set_table", "idle_limit", "do_start", "start_reselect", "n_agents",
-              "h", "w", "guided", "field_payback", "repair_ratio", "stall_rounds")
+              "h", "w", "guided", "field_payback", "repair_ratio", "detour_level", "stall_rounds")
 
 # guided path searches (see _FrameScratch): whole goal-mode runs on grids of at least
 # GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
@@ -69,10 +69,20 @@ FIELD_PAYBACK = 2
 # below the distances by walls learned since; repairing before every guided search costs far
 # more than it saves (the README's figures)
 REPAIR_RATIO = 16
+# a kept path blocked ahead (most often by the mark of an agent in radio range hundreds of cells
+# on) is still followed without a search when its next step is provably the search's
+# (detour_step): a search from the agent to depth L (the path's cells open ahead, at most
+# DETOUR_LEVEL) shows that every cell at that depth which could lie on a shortest path leads
+# back to the same first step. Each blocked run of the path's cells is bridged by a search of
+# at most DETOUR_SLACK steps more than the run. 0 turns the shortcut off. On the 512 x 512
+# corridors target 12 left the fewest steps to a search (6 and 24 about twice as many)
+DETOUR_LEVEL = 12
+DETOUR_SLACK = 6
 #: what the guided searches' counts count (WholeRun.search_counts): guided and plain searches,
-#: fields built, steps on kept paths, field repairs and the cells they changed, and the cells
-#: the guided searches reached
-SEARCH_COUNTS = ("guided", "plain", "fields", "kept", "repairs", "repaired", "labelled")
+#: fields built, steps on kept paths, field repairs and the cells they changed, the cells the
+#: guided searches reached, and the steps on kept paths blocked ahead (detour_step)
+SEARCH_COUNTS = ("guided", "plain", "fields", "kept", "repairs", "repaired", "labelled",
+                 "detoured")
 
 class _FrameScratch:
     """The frame's own scratch segments (role ``frame``), beside the forms'.
@@ -133,7 +143,13 @@ class _FrameScratch:
     ``path_src``; ``path_at``: how many of them the agent has walked since. ``path_marks``
     (``path_mark_count``): the cells its map held agent marks at when the path was traced. An
     agent step takes the path's next cell without a search while that is what the search would
-    trace (``kept_step``). ``search_counts``: ``SEARCH_COUNTS`` (since the scratch was made;
+    trace (``kept_step``); when cells ahead block now, or marks have gone, it takes the first
+    step a search to depth ``DETOUR_LEVEL`` proves to be the search's (``detour_step``).
+    ``path_field_ok``: 1 once a walk along the kept path found every cell ahead open in the
+    field; anything that sets a field cell to -1 (``unfield``, a repair) clears it, and until
+    then the walks test the mark bitset alone (the field, a megabyte an agent at 512 x 512, is
+    what such a walk waited on).
+    ``search_counts``: ``SEARCH_COUNTS`` (since the scratch was made;
     :meth:`WholeRun.search_counts`)."""
 
     @staticmethod
@@ -145,7 +161,8 @@ class _FrameScratch:
                 "path_len": (np.int32, agents, -1), "path_at": (np.int32, agents, 0),
                 "path_src": (np.int32, agents, -1),
                 "path_marks": (np.int32, agents * own_mark_cap(agents) if guided else 0, 0),
-                "path_mark_count": (np.int32, agents, 0),
+                "path_mark_count": (np.int32, agents, 0), "path_field_ok": (np.int32, agents, 0),
+                "path_pos": (np.int32, agents * h * w if guided else 0, 0),
                 "field_pending": (np.int32, agents * field_pending_cap(h * w) if guided else 0, 0),
                 "field_pending_count": (np.int32, agents, 0), "field_slack": (np.int32, agents, 0),
                 "search_counts": (np.int64, len(SEARCH_COUNTS), 0),
@@ -331,6 +348,17 @@ def _core() -> SimpleNamespace:
         return 64 + (c.hw >> 4)
 
     @ti.func
+    def on_path_ahead(c: ti.template(), n, a, x):
+        # 1 when cell x is on agent a's kept path at or past the cells it has walked (path_pos
+        # holds each cell's place on the path it was last on: valid when the path has it there)
+        at = c.p32[k.seg(c, "frame.path_pos", n) + a * c.hw + x]
+        ahead = 0
+        if c.p32[k.seg(c, "frame.path_at", n) + a] <= at < c.p32[k.seg(c, "frame.path_len", n) + a]:
+            if c.p32[k.seg(c, "frame.path_cells", n) + a * c.hw + at] == x:
+                ahead = 1
+        return ahead
+
+    @ti.func
     def unfield(c: ti.template(), n, a, x):
         # cell x has come to block on agent a's map (a wall, or over the revisit limit): -1 in
         # a's goal field when it has one, so a guided search tests agent marks only; listed in
@@ -341,6 +369,8 @@ def _core() -> SimpleNamespace:
                 fx = k.seg(c, "frame.goal_field", n) + a * c.hw + x
                 if c.p32[fx] >= 0:
                     c.p32[fx] = -1
+                    if on_path_ahead(c, n, a, x) != 0:
+                        c.p32[k.seg(c, "frame.path_field_ok", n) + a] = 0
                     count = k.seg(c, "frame.field_pending_count", n) + a
                     m = c.p32[count]
                     if 0 <= m < field_pending_room(c):
@@ -1313,6 +1343,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     qb = n * (c.hw + 1)
                     grown = grown_cells(c, n, i, m, fb, qb)
                     regrow(c, n, fb, qb, grown)
+                    c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 0  # cells may be -1 now
                     c.p32[count_at] = 0
                     c.p64[counts + 4] += 1
                     c.p64[counts + 5] += grown
@@ -1337,17 +1368,208 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             kept = -1
             if goal_dist > 0 and count <= cap:
                 kept = goal_dist
+                cells = k.seg(c, "frame.path_cells", n) + i * c.hw
+                pos = k.seg(c, "frame.path_pos", n) + i * c.hw
+                for d in range(goal_dist):
+                    c.p32[pos + c.p32[cells + d]] = d
             c.p32[k.seg(c, "frame.path_len", n) + i] = kept
             c.p32[k.seg(c, "frame.path_at", n) + i] = 0
             c.p32[k.seg(c, "frame.path_src", n) + i] = s0
             c.p32[k.seg(c, "frame.path_mark_count", n) + i] = count
+            c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 0
+
+        @ti.func
+        def path_open(c: ti.template(), fb, ua, x):
+            # cell x is open to agent i's guided search (the field at fb, the marks at ua)
+            return c.p32[fb + x] >= 0 and c.twos[ua + (x >> 6)] & k.bit(x) == 0
+
+        @ti.func
+        def path_state(c: ti.template(), fb, ua, x, field_ok):
+            # cell x of agent i's kept path to its guided search: 0 open, 1 an agent mark, 2 -1
+            # in the field (not read with field_ok: path_field_ok)
+            state = 0
+            if field_ok == 0:
+                if c.p32[fb + x] < 0:
+                    state = 2
+            if state == 0:
+                if c.twos[ua + (x >> 6)] & k.bit(x) != 0:
+                    state = 1
+            return state
+
+        @ti.func
+        def bridge(c: ti.template(), n, fb, ua, a, b, most):
+            # the length of a shortest way from cell a to cell b through cells open to the
+            # guided search (path_open), when it is at most most steps; else -1 (a search from
+            # a to depth most; plan_dist left at -1)
+            db = k.seg(c, "frame.plan_dist", n)
+            qb = n * (c.hw + 1)
+            c.p32[db + a] = 0
+            c.queue[qb] = a
+            head = 0
+            tail = 1
+            found = -1
+            while head < tail and found < 0:
+                x = c.queue[qb + head]
+                head += 1
+                dx = c.p32[db + x]
+                if dx < most:
+                    for kn in range(4):  # a runtime loop: one copy of its body
+                        j = k.neighbour(x, c.w, kn)
+                        if c.p32[db + j] < 0 and path_open(c, fb, ua, j):
+                            c.p32[db + j] = dx + 1
+                            c.queue[qb + tail] = j
+                            tail += 1
+                            if j == b:
+                                found = dx + 1
+            for t in range(tail):
+                c.p32[db + c.queue[qb + t]] = -1
+            return found
+
+        @ti.func
+        def bridged_length(c: ti.template(), n, i, walked, length, level, field_ok):
+            # the length of a way to the goal along agent i's kept path from its walked-th cell
+            # on, each run of its cells that block now (from the level-th cell ahead on) bridged
+            # (bridge, at most DETOUR_SLACK steps more than the run); -1 when a bridge is not
+            # found, or the goal blocks
+            hw = c.hw
+            cells = k.seg(c, "frame.path_cells", n) + i * hw
+            fb = k.seg(c, "frame.goal_field", n) + i * hw
+            ua = agent_words(c, n, i)
+            total = length - walked
+            t = walked + level
+            field_open = 1
+            while total >= 0 and t < length:
+                state = path_state(c, fb, ua, c.p32[cells + t], field_ok)
+                if state == 2:
+                    field_open = 0
+                if state == 0:
+                    t += 1
+                else:
+                    z = t + 1  # the run's end: the next open cell (Taichi's "and" does not
+                    scanning = 1  # short-circuit, so the bound is tested apart)
+                    while scanning != 0:
+                        if z >= length:
+                            scanning = 0
+                        else:
+                            state = path_state(c, fb, ua, c.p32[cells + z], field_ok)
+                            if state == 0:
+                                scanning = 0
+                            else:
+                                if state == 2:
+                                    field_open = 0
+                                z += 1
+                    if z >= length:
+                        total = -1
+                    else:
+                        run = z - t + 1  # the steps along the path from cell t - 1 to cell z
+                        way = bridge(c, n, fb, ua, c.p32[cells + t - 1], c.p32[cells + z],
+                                     run + ti.static(DETOUR_SLACK))
+                        if way < 0:
+                            total = -1
+                        else:
+                            total += way - run
+                        t = z + 1
+            if total >= 0 and field_open != 0:
+                # every cell ahead is open in the field (the first level ones were looked at)
+                c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 1
+            return total
+
+        @ti.func
+        def first_steps(c: ti.template(), n, i, here, level):
+            # a search from cell here to depth level through the cells open to agent i's
+            # guided search; plan_dist holds its distances, field_bucket[cell] the first step
+            # of the path the trace-back takes from each cell it reached (from the cells one
+            # nearer, all reached before it: trace_step), c.queue[qb:] the cells; returns their
+            # count
+            hw = c.hw
+            w = c.w
+            db = k.seg(c, "frame.plan_dist", n)
+            bb = k.seg(c, "frame.field_bucket", n)
+            qb = n * (hw + 1)
+            fb = k.seg(c, "frame.goal_field", n) + i * hw
+            ua = agent_words(c, n, i)
+            c.p32[db + here] = 0
+            c.queue[qb] = here
+            head = 0
+            tail = 1
+            while head < tail:
+                x = c.queue[qb + head]
+                head += 1
+                dx = c.p32[db + x]
+                if dx == 1:
+                    c.p32[bb + x] = x
+                elif dx > 1:
+                    xr = ti.raw_div(x, w)
+                    pr, pc = k.trace_step(c.p32, db, c.order, c.prank, n * hw, c.use_prank,
+                                          xr, x - xr * w, c.h, w)
+                    c.p32[bb + x] = c.p32[bb + pr * w + pc]
+                if dx < level:
+                    for kn in range(4):  # a runtime loop: one copy of its body
+                        j = k.neighbour(x, w, kn)
+                        if c.p32[db + j] < 0 and path_open(c, fb, ua, j):
+                            c.p32[db + j] = dx + 1
+                            c.queue[qb + tail] = j
+                            tail += 1
+            return tail
+
+        @ti.func
+        def detour_step(c: ti.template(), n, i, here, walked, length):
+            # the next cell of agent i's kept path when cells ahead block now (or marks have
+            # gone), proved to be the search's first step, or -1. L is the count of the path's
+            # cells open ahead (at most detour_level, and fewer than the rest, so the goal lies
+            # farther than L). Every way to the goal passes a cell at distance exactly L, and
+            # the trace-back from the goal leaves such a cell along the path a search to depth
+            # L traces from it (first_steps). The path's L-th cell ahead is at distance L
+            # (checked) and a way through it is U long (the path, its blocked runs bridged:
+            # bridged_length). A cell at distance L whose first step differs lies on no
+            # shortest way when L plus its field value (a lower bound of its distance to the
+            # goal: the field ignores marks, and cells that came to block are -1 in it) is
+            # more than U; when that holds for every such cell, it holds for the cell the
+            # trace-back passes, and that cell's first step is the search's
+            result = -1
+            hw = c.hw
+            cells = k.seg(c, "frame.path_cells", n) + i * hw
+            fb = k.seg(c, "frame.goal_field", n) + i * hw
+            ua = agent_words(c, n, i)
+            most = ti.min(c.detour_level, length - walked - 1)  # the goal lies farther
+            level = 0  # L: the cells open ahead, at most most
+            scanning = 1
+            while scanning != 0 and level < most:
+                if path_open(c, fb, ua, c.p32[cells + walked + level]):
+                    level += 1
+                else:
+                    scanning = 0
+            if level > 0:
+                ok = 1
+                bound = bridged_length(c, n, i, walked, length, level,
+                                       c.p32[k.seg(c, "frame.path_field_ok", n) + i])
+                if bound >= 0:
+                    db = k.seg(c, "frame.plan_dist", n)
+                    bb = k.seg(c, "frame.field_bucket", n)
+                    qb = n * (hw + 1)
+                    reached = first_steps(c, n, i, here, level)
+                    through = c.p32[cells + walked + level - 1]
+                    g = c.p32[cells + length - 1]
+                    if c.p32[db + through] == level and c.p32[db + g] < 0:
+                        step = c.p32[bb + through]
+                        for t in range(reached):
+                            x = c.queue[qb + t]
+                            if c.p32[db + x] == level and c.p32[bb + x] != step and \
+                                    level + c.p32[fb + x] <= bound:
+                                ok = 0
+                        if ok != 0:
+                            result = step
+                    for t in range(reached):
+                        c.p32[db + c.queue[qb + t]] = -1
+            return result
 
         @ti.func
         def kept_step(c: ti.template(), n, i, here):
             # agent i's next cell on its kept path, or -1 (and the path dropped) when a search
             # might trace another. The search would trace the rest of the path when the agent
             # is on it (where it was, or one cell on), every cell still ahead is open (the
-            # field, which walls and counts over the limit leave at -1, and the mark bitset),
+            # field, which walls and counts over the limit leave at -1, and the mark bitset;
+            # the field is not read while path_field_ok says every cell ahead is open in it),
             # and no cell that held a mark when the path was traced, and holds none now, can
             # be on a path to the goal as short as the rest (its distance from here plus its
             # field value, a lower bound of its distance to the goal, is longer; the path's
@@ -1377,11 +1599,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     fb = k.seg(c, "frame.goal_field", n) + i * hw
                     ok = 1
                     t = walked
+                    field_ok = c.p32[k.seg(c, "frame.path_field_ok", n) + i]
                     while ok != 0 and t < length:
-                        x = c.p32[cells + t]
-                        if c.p32[fb + x] < 0 or c.twos[ua + (x >> 6)] & k.bit(x) != 0:
+                        if path_state(c, fb, ua, c.p32[cells + t], field_ok) != 0:
                             ok = 0
                         t += 1
+                    if ok != 0:
+                        c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 1
                     rest = length - walked
                     hr = ti.raw_div(here, w)
                     hc = here - hr * w
@@ -1396,8 +1620,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                             if ti.abs(ur - hr) + ti.abs(u - ur * w - hc) + fu <= rest:
                                 ok = 0
                         t += 1
-                    if ok != 0:
+                    if ok == 0:
+                        next_cell = detour_step(c, n, i, here, walked, length)
+                        if next_cell >= 0:
+                            c.p64[k.seg(c, "frame.search_counts", n) + 7] += 1
+                    else:
                         next_cell = c.p32[cells + walked]
+                    if next_cell >= 0:
                         c.p32[k.seg(c, "frame.path_at", n) + i] = walked
                 if next_cell < 0:
                     c.p32[pl] = -1
@@ -1729,11 +1958,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 guided = ints[ti.static(fi("guided"))]
                 field_payback = ints[ti.static(fi("field_payback"))]
                 repair_ratio = ints[ti.static(fi("repair_ratio"))]
+                detour_level = ints[ti.static(fi("detour_level"))]
                 n_agents = ints[ti.static(fi("n_agents"))]
                 h = ints[ti.static(fi("h"))]
                 w = ints[ti.static(fi("w"))]
                 whole_goal_run(context(
                     guided=guided, field_payback=field_payback, repair_ratio=repair_ratio,
+                    detour_level=detour_level,
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, union=union, stop_when_idle=stop_when_idle,
@@ -1977,7 +2208,8 @@ class _Part:
         b, a, h, w = self.shape
         ints, floats = self.kernels.layout.scalars(
             {**frame, "n_agents": a, "h": h, "w": w, "guided": int(self.guided),
-             "field_payback": FIELD_PAYBACK, "repair_ratio": REPAIR_RATIO}, self.forms)
+             "field_payback": FIELD_PAYBACK, "repair_ratio": REPAIR_RATIO,
+             "detour_level": DETOUR_LEVEL}, self.forms)
         return (ints, floats) + self.scratch.args()
 
 

@@ -714,7 +714,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
         note_dist=note_dist, dist_search=dist_search, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
         nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, step_back=step_back, step_back_rank=step_back_rank,
-        trace_back=trace_back, trace_path=trace_path, opens=opens, within_limit=within_limit, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
+        trace_step=trace_step, trace_back=trace_back, trace_path=trace_path, opens=opens, within_limit=within_limit, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )
