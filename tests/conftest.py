@@ -6,8 +6,9 @@ import pytest
 # one Taichi thread: the variant single runs and sweep workers use (test_kernel_protocol.py runs two)
 os.environ.setdefault("MAZEX_THREADS", "1")
 # Taichi's plain optimisation: the suite checks what runs do, which the advanced one does not change
-# (fast_math is off, so f64 arithmetic is exactly as written), and its kernels compile several times
-# faster (with an empty kernel cache, one process: past CI's 90 minutes before, 22.5 minutes here).
+# (fast_math is off, so f64 arithmetic is exactly as written), and its kernels compile about twice as
+# fast (with an empty kernel cache, one process: past CI's 90 minutes with the advanced one while
+# its control-flow-graph pass was on, 22.5 minutes here with the plain one).
 # tests/test_advanced_opt.py checks that the kernels `make` compiles, with the advanced
 # optimisation, give the same runs.
 os.environ.setdefault("MAZEX_ADVANCED_OPT", "0")

@@ -1,12 +1,12 @@
 """The kernels ``make`` compiles give the runs the suite checks.
 
 The suite runs with Taichi's plain optimisation (``MAZEX_ADVANCED_OPT=0``, set in conftest.py): its
-kernels compile several times faster. ``make run`` and every user's run take the kernels that
+kernels compile about twice as fast. ``make run`` and every user's run take the kernels that
 ``python -m mazex.core.warm`` compiled with the advanced optimisation, Taichi's default. With
 fast_math off, the two must compute the same runs bit for bit. This checks it on the runs ``warm``
 itself makes (each paper selector, fused and step by step), over many seeds, in a process that
 uses those kernels: after ``make`` it loads them from Taichi's cache and compiles nothing (run
-without ``make`` first, it compiles them: several minutes)."""
+without ``make`` first, it compiles them: a minute or two)."""
 
 import json
 import os
@@ -39,6 +39,7 @@ from mazex.kernels import runtime
 runtime.ensure_init()
 from taichi.lang import impl
 assert impl.current_cfg().advanced_optimization
+assert not impl.current_cfg().cfg_optimization  # as make compiles them (runtime.py)
 print(json.dumps({f"{selector} {fused}": warm_rows(selector, fused)
                   for selector in SELECTORS for fused in (True, False)}))
 """

@@ -4,16 +4,17 @@
 
 ``make`` runs it after installing. It compiles what the paper's study and a first ``explore run``
 use: each of the paper's six selectors' whole-run kernel (composed with ``broadcast`` and
-``voronoi``) and the step-by-step path's small kernels, each a few tens of seconds on a small
-machine (hedac's about 75 s), in two processes that take about the same time (:data:`GROUPS`).
+``voronoi``) and the step-by-step path's small kernels, each 10-20 s on a small machine with
+Taichi's control-flow-graph pass off (``mazex.kernels.runtime``; with it, hedac's took 386 s and
+cu-lvp's 611 s), in two processes that take about the same time (:data:`GROUPS`).
 They compile the one-thread variant, which single runs (``explore run``) and the study's workers
 use. The test suite compiles its own kernels, with Taichi's plain optimisation (see
 tests/conftest.py), and loads these only to check that they give the same runs. The other
 combinations (``--partitioner none``, minpos, hungarian, geodesic-voronoi, dropout, ...) compile
 on first use (a note on stderr says so), which keeps a
 cold ``make run`` under three minutes; so does a batch of several runs in a process with several
-Taichi threads, for its own variant. ``MAZEX_ADVANCED_OPT=0`` compiles several times faster, for
-runs about 20% slower.
+Taichi threads, for its own variant. ``MAZEX_ADVANCED_OPT=0`` compiles about twice as fast, for
+runs about 10% slower.
 """
 
 import os

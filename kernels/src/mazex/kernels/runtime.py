@@ -64,6 +64,12 @@ def _cache_limit_bytes() -> int:
     return min(mb, 2047) * 1024 * 1024  # Taichi keeps the limit in a 32-bit int
 
 
+def _flag(name: str, default: bool) -> bool:
+    """An on/off environment switch: ``0`` is off, any other value on, unset ``default``."""
+    raw = os.environ.get(name)
+    return default if raw is None else raw != "0"
+
+
 def _banner_stream():
     """Where Taichi's start-up banner goes: stderr with ``MAZEX_VERBOSE=1``, else nowhere."""
     return sys.stderr if os.environ.get("MAZEX_VERBOSE") == "1" else io.StringIO()
@@ -96,11 +102,15 @@ def ensure_init(threads: int | None = None):
                     threads = _threads_from_env()
                 # fast_math off: f64 arithmetic exactly as written (bit-identical to the numpy
                 # references whatever LLVM decides to reorder). Taichi's advanced IR optimisation
-                # makes runs about 20% faster, but the fused whole-run kernel then takes about two
-                # minutes to compile (once: Taichi caches it; `make` does it after installing);
-                # MAZEX_ADVANCED_OPT=0 compiles it in about ten seconds
+                # makes runs about 20% faster (MAZEX_ADVANCED_OPT=0 turns it off). Its
+                # control-flow-graph pass (store forwarding and dead stores across branches,
+                # cfg_optimization) is off unless MAZEX_CFG_OPT=1: its reaching-definition
+                # analysis grows faster than the kernel, and took 386 s of hedac's whole-run
+                # kernel's compile (16.5 s without it) and most of cu-lvp's 10 minutes, for runs
+                # no faster (the README's Compiling paragraph)
                 kwargs = dict(arch=ti.cpu, default_ip=ti.i32, default_fp=ti.f64, fast_math=False,
-                              advanced_optimization=os.environ.get("MAZEX_ADVANCED_OPT", "1") != "0",
+                              advanced_optimization=_flag("MAZEX_ADVANCED_OPT", True),
+                              cfg_optimization=_flag("MAZEX_CFG_OPT", False),
                               offline_cache_max_size_of_files=_cache_limit_bytes())
                 if threads is not None:
                     kwargs["cpu_max_num_threads"] = threads
