@@ -344,8 +344,9 @@ def _core() -> SimpleNamespace:
 
     @ti.func
     def field_pending_room(c: ti.template()):
-        # the entries of one agent's field_pending list (field_pending_cap)
-        return 64 + (c.hw >> 4)
+        # the entries of one agent's field_pending list (field_pending_cap: the segment holds A
+        # of them)
+        return k.seg_len(c, "frame.field_pending") // c.n_agents
 
     @ti.func
     def on_path_ahead(c: ti.template(), n, a, x):
@@ -1379,11 +1380,6 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 0
 
         @ti.func
-        def path_open(c: ti.template(), fb, ua, x):
-            # cell x is open to agent i's guided search (the field at fb, the marks at ua)
-            return c.p32[fb + x] >= 0 and c.twos[ua + (x >> 6)] & k.bit(x) == 0
-
-        @ti.func
         def path_state(c: ti.template(), fb, ua, x, field_ok):
             # cell x of agent i's kept path to its guided search: 0 open, 1 an agent mark, 2 -1
             # in the field (not read with field_ok: path_field_ok)
@@ -1397,14 +1393,22 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             return state
 
         @ti.func
-        def bridge(c: ti.template(), n, fb, ua, a, b, most):
-            # the length of a shortest way from cell a to cell b through cells open to the
-            # guided search (path_open), when it is at most most steps; else -1 (a search from
-            # a to depth most; plan_dist left at -1)
+        def open_search(c: ti.template(), n, i, source, depth, target, first: ti.template()):
+            # a search from cell source to depth `depth` through the cells open to agent i's
+            # guided search (path_state), stopped once it reaches cell target (-1: none), that
+            # returns the count of cells it reached (listed in c.queue[qb:]; their distances
+            # in plan_dist until forget_search) and target's distance (-1: not reached); with
+            # first, field_bucket[cell] holds the first step of the path the trace-back takes
+            # from each cell reached (from the cells one nearer, all reached before it:
+            # trace_step)
+            hw = c.hw
+            w = c.w
             db = k.seg(c, "frame.plan_dist", n)
-            qb = n * (c.hw + 1)
-            c.p32[db + a] = 0
-            c.queue[qb] = a
+            qb = n * (hw + 1)
+            fb = k.seg(c, "frame.goal_field", n) + i * hw
+            ua = agent_words(c, n, i)
+            c.p32[db + source] = 0
+            c.queue[qb] = source
             head = 0
             tail = 1
             found = -1
@@ -1412,31 +1416,46 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 x = c.queue[qb + head]
                 head += 1
                 dx = c.p32[db + x]
-                if dx < most:
+                if ti.static(first):
+                    bb = k.seg(c, "frame.field_bucket", n)
+                    if dx == 1:
+                        c.p32[bb + x] = x
+                    elif dx > 1:
+                        xr = ti.raw_div(x, w)
+                        pr, pc = k.trace_step(c.p32, db, c.order, c.prank, n * hw, c.use_prank,
+                                              xr, x - xr * w, c.h, w)
+                        c.p32[bb + x] = c.p32[bb + pr * w + pc]
+                if dx < depth:
                     for kn in range(4):  # a runtime loop: one copy of its body
-                        j = k.neighbour(x, c.w, kn)
-                        if c.p32[db + j] < 0 and path_open(c, fb, ua, j):
+                        j = k.neighbour(x, w, kn)
+                        if c.p32[db + j] < 0 and path_state(c, fb, ua, j, 0) == 0:
                             c.p32[db + j] = dx + 1
                             c.queue[qb + tail] = j
                             tail += 1
-                            if j == b:
+                            if j == target:
                                 found = dx + 1
-            for t in range(tail):
-                c.p32[db + c.queue[qb + t]] = -1
-            return found
+            return tail, found
 
         @ti.func
-        def bridged_length(c: ti.template(), n, i, walked, length, level, field_ok):
+        def forget_search(c: ti.template(), n, reached):
+            # plan_dist back to -1 at the reached cells an open_search listed
+            db = k.seg(c, "frame.plan_dist", n)
+            qb = n * (c.hw + 1)
+            for t in range(reached):
+                c.p32[db + c.queue[qb + t]] = -1
+
+        @ti.func
+        def bridged_length(c: ti.template(), n, i, walked, blocked, length, field_ok):
             # the length of a way to the goal along agent i's kept path from its walked-th cell
-            # on, each run of its cells that block now (from the level-th cell ahead on) bridged
-            # (bridge, at most DETOUR_SLACK steps more than the run); -1 when a bridge is not
-            # found, or the goal blocks
+            # on, each run of its cells that block now (its blocked-th cell the first, or
+            # length: none) bridged (a search of at most DETOUR_SLACK steps more than the run);
+            # -1 when a bridge is not found, or the goal blocks
             hw = c.hw
             cells = k.seg(c, "frame.path_cells", n) + i * hw
             fb = k.seg(c, "frame.goal_field", n) + i * hw
             ua = agent_words(c, n, i)
             total = length - walked
-            t = walked + level
+            t = blocked
             field_open = 1
             while total >= 0 and t < length:
                 state = path_state(c, fb, ua, c.p32[cells + t], field_ok)
@@ -1462,64 +1481,29 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         total = -1
                     else:
                         run = z - t + 1  # the steps along the path from cell t - 1 to cell z
-                        way = bridge(c, n, fb, ua, c.p32[cells + t - 1], c.p32[cells + z],
-                                     run + ti.static(DETOUR_SLACK))
+                        reached, way = open_search(c, n, i, c.p32[cells + t - 1], run +
+                                                   ti.static(DETOUR_SLACK), c.p32[cells + z],
+                                                   False)
+                        forget_search(c, n, reached)
                         if way < 0:
                             total = -1
                         else:
                             total += way - run
                         t = z + 1
             if total >= 0 and field_open != 0:
-                # every cell ahead is open in the field (the first level ones were looked at)
+                # every cell ahead is open in the field (kept_step looked at those before the
+                # blocked-th)
                 c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 1
             return total
 
         @ti.func
-        def first_steps(c: ti.template(), n, i, here, level):
-            # a search from cell here to depth level through the cells open to agent i's
-            # guided search; plan_dist holds its distances, field_bucket[cell] the first step
-            # of the path the trace-back takes from each cell it reached (from the cells one
-            # nearer, all reached before it: trace_step), c.queue[qb:] the cells; returns their
-            # count
-            hw = c.hw
-            w = c.w
-            db = k.seg(c, "frame.plan_dist", n)
-            bb = k.seg(c, "frame.field_bucket", n)
-            qb = n * (hw + 1)
-            fb = k.seg(c, "frame.goal_field", n) + i * hw
-            ua = agent_words(c, n, i)
-            c.p32[db + here] = 0
-            c.queue[qb] = here
-            head = 0
-            tail = 1
-            while head < tail:
-                x = c.queue[qb + head]
-                head += 1
-                dx = c.p32[db + x]
-                if dx == 1:
-                    c.p32[bb + x] = x
-                elif dx > 1:
-                    xr = ti.raw_div(x, w)
-                    pr, pc = k.trace_step(c.p32, db, c.order, c.prank, n * hw, c.use_prank,
-                                          xr, x - xr * w, c.h, w)
-                    c.p32[bb + x] = c.p32[bb + pr * w + pc]
-                if dx < level:
-                    for kn in range(4):  # a runtime loop: one copy of its body
-                        j = k.neighbour(x, w, kn)
-                        if c.p32[db + j] < 0 and path_open(c, fb, ua, j):
-                            c.p32[db + j] = dx + 1
-                            c.queue[qb + tail] = j
-                            tail += 1
-            return tail
-
-        @ti.func
-        def detour_step(c: ti.template(), n, i, here, walked, length):
+        def detour_step(c: ti.template(), n, i, here, walked, blocked, length):
             # the next cell of agent i's kept path when cells ahead block now (or marks have
             # gone), proved to be the search's first step, or -1. L is the count of the path's
-            # cells open ahead (at most detour_level, and fewer than the rest, so the goal lies
-            # farther than L). Every way to the goal passes a cell at distance exactly L, and
+            # cells open ahead (those before its blocked-th cell, at most detour_level, and
+            # fewer than the rest, so the goal lies farther than L). Every way to the goal passes a cell at distance exactly L, and
             # the trace-back from the goal leaves such a cell along the path a search to depth
-            # L traces from it (first_steps). The path's L-th cell ahead is at distance L
+            # L traces from it (open_search with first steps). The path's L-th cell ahead is at distance L
             # (checked) and a way through it is U long (the path, its blocked runs bridged:
             # bridged_length). A cell at distance L whose first step differs lies on no
             # shortest way when L plus its field value (a lower bound of its distance to the
@@ -1530,37 +1514,29 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             hw = c.hw
             cells = k.seg(c, "frame.path_cells", n) + i * hw
             fb = k.seg(c, "frame.goal_field", n) + i * hw
-            ua = agent_words(c, n, i)
-            most = ti.min(c.detour_level, length - walked - 1)  # the goal lies farther
-            level = 0  # L: the cells open ahead, at most most
-            scanning = 1
-            while scanning != 0 and level < most:
-                if path_open(c, fb, ua, c.p32[cells + walked + level]):
-                    level += 1
-                else:
-                    scanning = 0
+            # L: the goal lies farther
+            level = ti.min(ti.min(c.detour_level, length - walked - 1), blocked - walked)
             if level > 0:
-                ok = 1
-                bound = bridged_length(c, n, i, walked, length, level,
+                bound = bridged_length(c, n, i, walked, blocked, length,
                                        c.p32[k.seg(c, "frame.path_field_ok", n) + i])
                 if bound >= 0:
                     db = k.seg(c, "frame.plan_dist", n)
                     bb = k.seg(c, "frame.field_bucket", n)
                     qb = n * (hw + 1)
-                    reached = first_steps(c, n, i, here, level)
+                    reached, _ = open_search(c, n, i, here, level, -1, True)
                     through = c.p32[cells + walked + level - 1]
                     g = c.p32[cells + length - 1]
                     if c.p32[db + through] == level and c.p32[db + g] < 0:
                         step = c.p32[bb + through]
+                        rivals = 0  # the cells at depth L that might lead another way
                         for t in range(reached):
                             x = c.queue[qb + t]
                             if c.p32[db + x] == level and c.p32[bb + x] != step and \
                                     level + c.p32[fb + x] <= bound:
-                                ok = 0
-                        if ok != 0:
+                                rivals += 1
+                        if rivals == 0:
                             result = step
-                    for t in range(reached):
-                        c.p32[db + c.queue[qb + t]] = -1
+                    forget_search(c, n, reached)
             return result
 
         @ti.func
@@ -1597,13 +1573,15 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if 0 <= walked < length:
                     ua = agent_words(c, n, i)
                     fb = k.seg(c, "frame.goal_field", n) + i * hw
-                    ok = 1
+                    blocked = length  # the first cell ahead that blocks now (length: none)
                     t = walked
                     field_ok = c.p32[k.seg(c, "frame.path_field_ok", n) + i]
-                    while ok != 0 and t < length:
+                    while t < blocked:
                         if path_state(c, fb, ua, c.p32[cells + t], field_ok) != 0:
-                            ok = 0
-                        t += 1
+                            blocked = t
+                        else:
+                            t += 1
+                    ok = ti.select(blocked == length, 1, 0)
                     if ok != 0:
                         c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 1
                     rest = length - walked
@@ -1621,7 +1599,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                                 ok = 0
                         t += 1
                     if ok == 0:
-                        next_cell = detour_step(c, n, i, here, walked, length)
+                        next_cell = detour_step(c, n, i, here, walked, blocked, length)
                         if next_cell >= 0:
                             c.p64[k.seg(c, "frame.search_counts", n) + 7] += 1
                     else:
