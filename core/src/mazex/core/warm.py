@@ -23,8 +23,10 @@ import sys
 import time
 
 SELECTORS = ("nf", "cu-mnm", "cu-jgr", "cu-bso", "cu-lvp", "hedac")
-#: the two processes' shares, about equal in compile time (hedac's kernel alone about 75 s, the
-#: others 15-30 s each); this process takes the first and the kernel benchmark's kernels
+#: the two processes' shares, about equal in compile time (2026-12-25, one process in a fresh
+#: cache: hedac 20.9 s and nf 30.0 s with the step path's small kernels, against cu-bso 16.5,
+#: cu-lvp 17.0, cu-mnm 15.2 and cu-jgr 15.3 s); this process takes the first and the kernel
+#: benchmark's kernels
 GROUPS = (("hedac", "nf"), ("cu-bso", "cu-lvp", "cu-mnm", "cu-jgr"))
 
 
