@@ -102,12 +102,12 @@ def ensure_init(threads: int | None = None):
                     threads = _threads_from_env()
                 # fast_math off: f64 arithmetic exactly as written (bit-identical to the numpy
                 # references whatever LLVM decides to reorder). Taichi's advanced IR optimisation
-                # makes runs about 20% faster (MAZEX_ADVANCED_OPT=0 turns it off). Its
+                # makes runs about 10% faster (MAZEX_ADVANCED_OPT=0 turns it off). Its
                 # control-flow-graph pass (store forwarding and dead stores across branches,
                 # cfg_optimization) is off unless MAZEX_CFG_OPT=1: its reaching-definition
-                # analysis grows faster than the kernel, and took 386 s of hedac's whole-run
-                # kernel's compile (16.5 s without it) and most of cu-lvp's 10 minutes, for runs
-                # no faster (the README's Compiling paragraph)
+                # analysis grows faster than the kernel: hedac's whole-run kernel compiled in
+                # 386 s with it and 16.5 s without, cu-lvp's in 611 s and 18.0 s, for runs no
+                # slower (the README's Compiling paragraph)
                 kwargs = dict(arch=ti.cpu, default_ip=ti.i32, default_fp=ti.f64, fast_math=False,
                               advanced_optimization=_flag("MAZEX_ADVANCED_OPT", True),
                               cfg_optimization=_flag("MAZEX_CFG_OPT", False),

@@ -38,7 +38,8 @@ def default_run_timeout(rows: int, cols: int, agents: int, round_cap: int | None
 
 
 #: the kernels' loading (one round of a chunk's first seed, before its runs) may take at least
-#: this long: loading from Taichi's cache takes 5-10 s, a compile without the cache minutes
+#: this long: loading from Taichi's cache takes 5-10 s, a compile without the cache 15-30 s (up
+#: to ten minutes with Taichi's control-flow-graph pass on: MAZEX_CFG_OPT=1)
 LOAD_SECONDS = 300.0
 
 
