@@ -105,8 +105,8 @@ def ensure_init(threads: int | None = None):
                 # makes runs about 10% faster (MAZEX_ADVANCED_OPT=0 turns it off). Its
                 # control-flow-graph pass (store forwarding and dead stores across branches,
                 # cfg_optimization) is off unless MAZEX_CFG_OPT=1: its reaching-definition
-                # analysis grows faster than the kernel: hedac's whole-run kernel compiled in
-                # 386 s with it and 16.5 s without, cu-lvp's in 611 s and 18.0 s, for runs no
+                # analysis grows faster than the kernel: the built-in selectors' whole-run
+                # kernels compiled in 6-10 minutes with it and 15-20 s without, for runs no
                 # slower (the README's Compiling paragraph)
                 kwargs = dict(arch=ti.cpu, default_ip=ti.i32, default_fp=ti.f64, fast_math=False,
                               advanced_optimization=_flag("MAZEX_ADVANCED_OPT", True),
