@@ -34,8 +34,9 @@ CASES = [
 
 def _assert_guided_like_plain(monkeypatch, config, seeds=(0, 1, 2)):
     """The runs of ``config`` with a goal field for every search that reaches its goal (each
-    repaired before every guided search and blocked kept paths followed from depth 2, or as
-    shipped, or as shipped but blocked kept paths left for a search), and with none, equal its
+    whole and repaired before every guided search, with blocked kept paths followed from depth
+    2; or each cut at its goal's distance and built again before every guided search; or as
+    shipped; or as shipped but blocked kept paths left for a search), and with none, equal its
     runs without guided searches; returns the search counts of the first run as shipped (with
     ``detoured_from_2``, the steps on blocked kept paths from depth 2) and the cells repaired in
     the first run with repairs before every guided search."""
@@ -43,24 +44,29 @@ def _assert_guided_like_plain(monkeypatch, config, seeds=(0, 1, 2)):
     monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 10**9)
     plain = _rows(config, seeds)
     guided_counts = repaired = None
-    # a goal field for every search, repaired before every guided search and blocked kept
-    # paths followed from depth 2, or as shipped, or without following blocked kept paths;
-    # or no field
-    modes = ((0, 0, 2), (0, frame.REPAIR_RATIO, frame.DETOUR_LEVEL), (0, frame.REPAIR_RATIO, 0),
-             (10**6, frame.REPAIR_RATIO, frame.DETOUR_LEVEL))
-    for payback, ratio, level in modes:
+    # (FIELD_PAYBACK, REPAIR_RATIO, DETOUR_LEVEL, FIELD_MARGIN): a goal field for every search,
+    # whole and repaired before every guided search, blocked kept paths followed from depth 2;
+    # cut at the goal's distance and built again before every guided search; as shipped;
+    # without following blocked kept paths; or no field
+    shipped = (frame.REPAIR_RATIO, frame.DETOUR_LEVEL, frame.FIELD_MARGIN)
+    modes = ((0, 0, 2, -1), (0, 0, 2, 0), (0, *shipped), (0, frame.REPAIR_RATIO, 0,
+             frame.FIELD_MARGIN), (10**6, *shipped))
+    for payback, ratio, level, margin in modes:
         monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 0)
         monkeypatch.setattr(frame, "FIELD_PAYBACK", payback)
         monkeypatch.setattr(frame, "REPAIR_RATIO", ratio)
         monkeypatch.setattr(frame, "DETOUR_LEVEL", level)
+        monkeypatch.setattr(frame, "FIELD_MARGIN", margin)
         counts = []
-        assert _rows(config, seeds, counts) == plain, (config, payback, ratio, level)
+        assert _rows(config, seeds, counts) == plain, (config, payback, ratio, level, margin)
         assert counts[0]["plain"] > 0
         if payback == 0:
             assert counts[0]["fields"] > 0 and counts[0]["guided"] > 0
-            if ratio == 0:
+            if ratio == 0 and margin < 0:
                 repaired = counts[0]["repaired"]
                 detoured = counts[0]["detoured"]
+            elif ratio == 0:
+                pass  # cut fields, built again whole before a guided search (then repaired)
             elif level > 0:
                 guided_counts = dict(counts[0], detoured_from_2=detoured)
             else:
@@ -129,17 +135,24 @@ def _fresh_field(known, steps_off, limit, goal):
 @pytest.mark.parametrize("maze,params,agents", [("corridors", {"width": 2}, 4), ("paper", {}, 6),
                                                 ("rooms", {}, 3)])
 @pytest.mark.parametrize("ratio", [0, frame.REPAIR_RATIO])
+@pytest.mark.parametrize("margin", [-1, 0, frame.FIELD_MARGIN])
 def test_goal_fields_are_bounds_and_repaired_fields_fresh_distances(monkeypatch, maze, params,
-                                                                    agents, ratio):
+                                                                    agents, ratio, margin):
     # runs stopped at many rounds, with a field for every search that reaches its goal, and
-    # each field repaired before every guided search (ratio 0) or after a costly one: a field
-    # with no cell come to block since it was built or repaired holds the distances of a field
-    # built afresh on the agent's map as it is; every field is a lower bound of them and -1
-    # wherever they are (a cell that blocks, or out of the goal's reach)
+    # each field repaired (or, cut, built again) before every guided search (ratio 0) or after
+    # a costly one. A whole field with no cell come to block since it was built or repaired
+    # holds the distances of a field built afresh on the agent's map as it is; every whole
+    # field is a lower bound of them and -1 wherever they are (a cell that blocks, or out of the
+    # goal's reach). A cut field (margin >= 0: cut at the distance of the goal from where the
+    # plain search that built it started, plus margin) is -1 where a cell blocks and a lower
+    # bound elsewhere, of the parity of each cell's grid distance to the goal (so open
+    # neighbours' values are one apart); with no cell come to block, it holds the fresh
+    # distances up to its cut and more than the cut elsewhere
     monkeypatch.setattr(frame, "GUIDED_MIN_CELLS", 0)
     monkeypatch.setattr(frame, "FIELD_PAYBACK", 0)
     monkeypatch.setattr(frame, "REPAIR_RATIO", ratio)
-    exact = slack = repairs = 0
+    monkeypatch.setattr(frame, "FIELD_MARGIN", margin)
+    exact = slack = repairs = cut_fields = 0
     for cap in range(3, 80, 7):
         config = ExperimentConfig(selector="cu-lvp", agents=agents, size=30, obstacle_prob=0.85,
                                   maze_generator=maze, maze_params=params,
@@ -151,13 +164,32 @@ def test_goal_fields_are_bounds_and_repaired_fields_fresh_distances(monkeypatch,
         goals = loop.segment("frame.field_goal")[0]
         fields = loop.segment("frame.goal_field")[0].reshape(agents, -1)
         pending = loop.segment("frame.field_pending_count")[0]
+        cuts = loop.segment("frame.field_cut")[0]
+        limit = config.options.revisit_limit
         for a in range(agents):
             if goals[a] < 0:
                 continue
-            fresh = _fresh_field(state.known[0, a], state.steps_off[0, a],
-                                 config.options.revisit_limit, goals[a])
+            fresh = _fresh_field(state.known[0, a], state.steps_off[0, a], limit, goals[a])
             field = fields[a]
-            if pending[a] == 0:
+            if cuts[a] >= 0:
+                cut = cuts[a]
+                cut_fields += 1
+                blocks = (state.known[0, a] == 1).ravel()
+                if limit is not None:
+                    blocks |= (state.steps_off[0, a] > limit).ravel()
+                assert np.all(field[blocks] == -1) and np.all(field[~blocks] >= 0), (maze, cap, a)
+                reached = fresh >= 0
+                assert np.all(field[reached] <= fresh[reached]), (maze, cap, a)
+                rows, cols = np.divmod(np.arange(field.size), state.known.shape[-1])
+                g_row, g_col = divmod(int(goals[a]), state.known.shape[-1])
+                grid = np.abs(rows - g_row) + np.abs(cols - g_col)
+                assert np.all((field[~blocks] - grid[~blocks]) % 2 == 0), (maze, cap, a)
+                if pending[a] == 0:
+                    inside = reached & (fresh <= cut)
+                    assert np.array_equal(field[inside], fresh[inside]), (maze, cap, a)
+                    assert np.all(field[~blocks & ~inside] > cut), (maze, cap, a)
+                    exact += 1
+            elif pending[a] == 0:
                 assert np.array_equal(field, fresh), (maze, cap, a)
                 exact += 1
             else:
@@ -165,7 +197,8 @@ def test_goal_fields_are_bounds_and_repaired_fields_fresh_distances(monkeypatch,
                 assert np.all(field <= fresh), (maze, cap, a)
                 slack += int(np.any(field != fresh))
     assert exact > 0
-    if ratio == 0:
+    assert (cut_fields > 0) == (margin >= 0)
+    if ratio == 0 and margin < 0:
         assert repairs > 0 and slack > 0
 
 

@@ -52,7 +52,8 @@ _EXCLUSIVE_LOCK = threading.Lock()
 FRAME_INTS = ("use_rank", "view_range", "distinct", "always", "start_quirk", "keep_central",
               "limit", "reset_stuck", "use_prank", "union", "stop_when_idle", "round_cap",
               "curve_cap", "set_table", "idle_limit", "do_start", "start_reselect", "n_agents",
-              "h", "w", "guided", "field_payback", "repair_ratio", "detour_level", "stall_rounds")
+              "h", "w", "guided", "field_payback", "repair_ratio", "detour_level", "stall_rounds",
+              "field_margin")
 
 # guided path searches (see _FrameScratch): whole goal-mode runs on grids of at least
 # GUIDED_MIN_CELLS cells keep goal fields. A plain search builds its goal's field (about one
@@ -69,6 +70,11 @@ FIELD_PAYBACK = 2
 # below the distances by walls learned since; repairing before every guided search costs far
 # more than it saves (the README's figures)
 REPAIR_RATIO = 16
+# a field built after a plain search that found its goal d cells away is cut at FIELD_MARGIN
+# cells beyond d (field_build): the cells farther from the goal get the least distance above the
+# cut of their parity, a lower bound; a cut field is built again in full where an exact one
+# would be repaired (field_repair). Negative: fields in full
+FIELD_MARGIN = 8
 # a kept path blocked ahead (most often by the mark of an agent in radio range hundreds of cells
 # on) is still followed without a search when its next step is provably the search's
 # (detour_step): a search from the agent to depth L (the path's cells open ahead, at most
@@ -136,7 +142,11 @@ class _FrameScratch:
     (``field_pending_count``; -1: more than its room), and when the agent's last guided search
     was costly (``field_slack``: it reached more than ``REPAIR_RATIO`` cells a step of its
     path), its next one first repairs the field to the distances on the map as it is
-    (``field_repair``).
+    (``field_repair``). ``field_cut``: a field built after a plain search that found its goal
+    d cells away holds the distances up to d + ``FIELD_MARGIN`` only, and above that cut the
+    least value of each cell's parity (its grid distance to the goal's), still a consistent
+    lower bound whose open neighbours differ by one; such a field is built again whole where an
+    exact one would be repaired, and ``field_cut`` holds its cut (-1: whole).
     ``field_bucket``: that search's two levels.
     Kept paths (with the goal fields): ``path_cells`` per agent, the path its last guided
     search traced (``path_len`` cells, from its first step to the goal; -1: none kept), from
@@ -155,7 +165,7 @@ class _FrameScratch:
     @staticmethod
     def scratch(agents, h, w, guided=False):
         return {"goal_field": (np.int32, agents * h * w if guided else 0, -1),
-                "field_goal": (np.int32, agents, -1),
+                "field_goal": (np.int32, agents, -1), "field_cut": (np.int32, agents, -1),
                 "field_bucket": (np.int32, 2 * h * w if guided else 0, 0),
                 "path_cells": (np.int32, agents * h * w if guided else 0, 0),
                 "path_len": (np.int32, agents, -1), "path_at": (np.int32, agents, 0),
@@ -1190,15 +1200,30 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             return moved
 
         @ti.func
-        def field_build(c: ti.template(), n, i, g):
+        def field_build(c: ti.template(), n, i, g, cut):
             # agent i's goal field: distances to cell g on its map where walls and cells stepped
-            # off more than limit times block (agent marks do not)
+            # off more than limit times block (agent marks do not), up to cut (negative: every
+            # distance); a cell farther than cut from g, or out of its reach, then holds the
+            # least value above cut with the parity of its grid distance to g (a lower bound of
+            # its distance, one apart from each open neighbour's value, as plan_guided needs)
             hw = c.hw
+            w = c.w
             ka = (n * c.n_agents + i) * hw
             fb = k.seg(c, "frame.goal_field", n) + i * hw
             qb = n * (hw + 1)
-            for x in range(hw):
-                c.p32[fb + x] = -1
+            if cut < 0:
+                for x in range(hw):
+                    c.p32[fb + x] = -1
+            else:
+                gr = ti.raw_div(g, w)
+                gc = g - gr * w
+                for x in range(hw):
+                    v = -1
+                    if c.known[ka + x] != 1:
+                        if k.within_limit(c.steps_off[ka + x], c.limit):
+                            xr = ti.raw_div(x, w)
+                            v = cut + 1 + ((cut + 1 + ti.abs(xr - gr) + ti.abs(x - xr * w - gc)) & 1)
+                    c.p32[fb + x] = v
             c.p32[fb + g] = 0
             c.queue[qb] = g
             head = 0
@@ -1207,14 +1232,23 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 cell = c.queue[qb + head]
                 head += 1
                 d1 = c.p32[fb + cell] + 1
-                for kn in ti.static(range(4)):
-                    j = k.neighbour(cell, c.w, kn)
-                    if c.p32[fb + j] < 0 and c.known[ka + j] != 1 and \
-                            k.within_limit(c.steps_off[ka + j], c.limit):
-                        c.p32[fb + j] = d1
-                        c.queue[qb + tail] = j
-                        tail += 1
+                if cut < 0:
+                    for kn in ti.static(range(4)):
+                        j = k.neighbour(cell, w, kn)
+                        if c.p32[fb + j] < 0 and c.known[ka + j] != 1 and \
+                                k.within_limit(c.steps_off[ka + j], c.limit):
+                            c.p32[fb + j] = d1
+                            c.queue[qb + tail] = j
+                            tail += 1
+                elif d1 <= cut:
+                    for kn in ti.static(range(4)):
+                        j = k.neighbour(cell, w, kn)
+                        if c.p32[fb + j] > cut:  # open, not reached yet
+                            c.p32[fb + j] = d1
+                            c.queue[qb + tail] = j
+                            tail += 1
             c.p32[k.seg(c, "frame.field_goal", n) + i] = g
+            c.p32[k.seg(c, "frame.field_cut", n) + i] = cut
             c.p32[k.seg(c, "frame.path_len", n) + i] = -1  # a path kept with the old field
             c.p32[k.seg(c, "frame.field_pending_count", n) + i] = 0
             c.p32[k.seg(c, "frame.field_slack", n) + i] = 0
@@ -1331,14 +1365,15 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             # holds, and dropped when its goal has come to block
             count_at = k.seg(c, "frame.field_pending_count", n) + i
             m = c.p32[count_at]
-            if m != 0 and (m < 0 or c.p32[k.seg(c, "frame.field_slack", n) + i] != 0):
+            cut = c.p32[k.seg(c, "frame.field_cut", n) + i]
+            if (m != 0 or cut >= 0) and (m < 0 or c.p32[k.seg(c, "frame.field_slack", n) + i] != 0):
                 g = c.p32[k.seg(c, "frame.field_goal", n) + i]
                 fb = k.seg(c, "frame.goal_field", n) + i * c.hw
                 counts = k.seg(c, "frame.search_counts", n)
                 if c.p32[fb + g] < 0:
                     drop_field(c, n, i)
-                elif m < 0:
-                    field_build(c, n, i, g)
+                elif m < 0 or cut >= 0:
+                    field_build(c, n, i, g, -1)
                     c.p64[counts + 2] += 1
                 else:
                     qb = n * (c.hw + 1)
@@ -1668,7 +1703,8 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         c.p64[k.seg(c, "frame.search_counts", n) + 1] += 1
                         if goal_dist > 0 and ti.cast(reached, ti.i64) * goal_dist >= \
                                 ti.cast(c.field_payback, ti.i64) * hw:
-                            field_build(c, n, i, g)
+                            field_build(c, n, i, g, ti.select(c.field_margin < 0, -1,
+                                                              goal_dist + c.field_margin))
                             c.p64[k.seg(c, "frame.search_counts", n) + 2] += 1
             return nr, nc
 
@@ -1937,12 +1973,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 field_payback = ints[ti.static(fi("field_payback"))]
                 repair_ratio = ints[ti.static(fi("repair_ratio"))]
                 detour_level = ints[ti.static(fi("detour_level"))]
+                field_margin = ints[ti.static(fi("field_margin"))]
                 n_agents = ints[ti.static(fi("n_agents"))]
                 h = ints[ti.static(fi("h"))]
                 w = ints[ti.static(fi("w"))]
                 whole_goal_run(context(
                     guided=guided, field_payback=field_payback, repair_ratio=repair_ratio,
-                    detour_level=detour_level,
+                    detour_level=detour_level, field_margin=field_margin,
                     use_rank=use_rank, view_range=view_range, distinct=distinct, always=always,
                     keep_central=keep_central, limit=limit, reset_stuck=reset_stuck,
                     use_prank=use_prank, union=union, stop_when_idle=stop_when_idle,
@@ -2187,7 +2224,7 @@ class _Part:
         ints, floats = self.kernels.layout.scalars(
             {**frame, "n_agents": a, "h": h, "w": w, "guided": int(self.guided),
              "field_payback": FIELD_PAYBACK, "repair_ratio": REPAIR_RATIO,
-             "detour_level": DETOUR_LEVEL}, self.forms)
+             "detour_level": DETOUR_LEVEL, "field_margin": FIELD_MARGIN}, self.forms)
         return (ints, floats) + self.scratch.args()
 
 
