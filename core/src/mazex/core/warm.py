@@ -13,8 +13,8 @@ tests/conftest.py), and loads these only to check that they give the same runs. 
 combinations (``--partitioner none``, minpos, hungarian, geodesic-voronoi, dropout, ...) compile
 on first use (a note on stderr says so), which keeps a cold ``make run`` to about three minutes
 (163-204 s in fresh clones on 2026-12-25); so does a batch of several runs in a process with
-several Taichi threads, for its own variant. ``MAZEX_ADVANCED_OPT=0`` compiles about twice as fast, for
-runs about 10% slower.
+several Taichi threads, for its own variant. ``MAZEX_ADVANCED_OPT=0`` compiles about twice as
+fast, for runs about 10% slower.
 """
 
 import os

@@ -1200,6 +1200,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             return moved
 
         @ti.func
+        def field_opens(c: ti.template(), ka, x):
+            # cell x of the map at known[ka:] is open to a goal field: not a wall, and within
+            # the revisit limit (agent marks do not block)
+            return c.known[ka + x] != 1 and k.within_limit(c.steps_off[ka + x], c.limit)
+
+        @ti.func
         def field_build(c: ti.template(), n, i, g, cut):
             # agent i's goal field: distances to cell g on its map where walls and cells stepped
             # off more than limit times block (agent marks do not), up to cut (negative: every
@@ -1219,10 +1225,10 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 gc = g - gr * w
                 for x in range(hw):
                     v = -1
-                    if c.known[ka + x] != 1:
-                        if k.within_limit(c.steps_off[ka + x], c.limit):
-                            xr = ti.raw_div(x, w)
-                            v = cut + 1 + ((cut + 1 + ti.abs(xr - gr) + ti.abs(x - xr * w - gc)) & 1)
+                    if field_opens(c, ka, x):
+                        xr = ti.raw_div(x, w)
+                        grid = ti.abs(xr - gr) + ti.abs(x - xr * w - gc)
+                        v = cut + 1 + ((cut + 1 + grid) & 1)  # the parity of grid
                     c.p32[fb + x] = v
             c.p32[fb + g] = 0
             c.queue[qb] = g
@@ -1235,8 +1241,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if cut < 0:
                     for kn in ti.static(range(4)):
                         j = k.neighbour(cell, w, kn)
-                        if c.p32[fb + j] < 0 and c.known[ka + j] != 1 and \
-                                k.within_limit(c.steps_off[ka + j], c.limit):
+                        if c.p32[fb + j] < 0 and field_opens(c, ka, j):
                             c.p32[fb + j] = d1
                             c.queue[qb + tail] = j
                             tail += 1
@@ -1536,11 +1541,11 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             # the next cell of agent i's kept path when cells ahead block now (or marks have
             # gone), proved to be the search's first step, or -1. L is the count of the path's
             # cells open ahead (those before its blocked-th cell, at most detour_level, and
-            # fewer than the rest, so the goal lies farther than L). Every way to the goal passes a cell at distance exactly L, and
-            # the trace-back from the goal leaves such a cell along the path a search to depth
-            # L traces from it (open_search with first steps). The path's L-th cell ahead is at distance L
-            # (checked) and a way through it is U long (the path, its blocked runs bridged:
-            # bridged_length). A cell at distance L whose first step differs lies on no
+            # fewer than the rest, so the goal lies farther than L). Every way to the goal
+            # passes a cell at distance exactly L, and the trace-back from the goal leaves such
+            # a cell along the path a search to depth L traces from it (open_search with first
+            # steps). The path's L-th cell ahead is at distance L (checked) and a way through it
+            # is U long (the path, its blocked runs bridged: bridged_length). A cell at distance L whose first step differs lies on no
             # shortest way when L plus its field value (a lower bound of its distance to the
             # goal: the field ignores marks, and cells that came to block are -1 in it) is
             # more than U; when that holds for every such cell, it holds for the cell the
@@ -1549,7 +1554,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             hw = c.hw
             cells = k.seg(c, "frame.path_cells", n) + i * hw
             fb = k.seg(c, "frame.goal_field", n) + i * hw
-            # L: the goal lies farther
+            # L: the open cells ahead, at most detour_level, and short of the goal
             level = ti.min(ti.min(c.detour_level, length - walked - 1), blocked - walked)
             if level > 0:
                 bound = bridged_length(c, n, i, walked, blocked, length,
