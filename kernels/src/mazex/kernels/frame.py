@@ -1075,11 +1075,11 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                         break
 
         @ti.func
-        def exchange_pair(c: ti.template(), n, a, b, acell):
-            # a takes the cells b learned since a last took b's, then marks itself (at acell)
-            # and b; returns the comm model's bits for the pair, given the cells a copied
+        def exchange_pair(c: ti.template(), n, a, b):
+            # a takes the cells b learned since a last took b's, then marks b (a's own mark,
+            # set before the pairs, stays: a knows its cell, so no take changes it); returns
+            # the comm model's bits for the pair, given the cells a copied
             cells = catch_up(c, n, a, b)
-            mark(c, n, a, acell)
             pb = n * c.n_agents * 2
             mark(c, n, a, c.pos[pb + 2 * b] * c.w + c.pos[pb + 2 * b + 1])
             return pair_bits(c, n, a, b, cells)
@@ -1106,7 +1106,6 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     near_build(c, n)
                 nwa = (n_agents + 63) >> 6
                 for a in range(n_agents):
-                    acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
                     row = k.seg(c, "frame.near", n) + a * nwa
                     for q in range(nwa):
                         linked = c.pu64[row + q]  # the agents b in range of a, in index order
@@ -1115,14 +1114,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                             linked ^= low
                             b = q * 64 + j
                             if talk(c, n, a, b) != 0:
-                                bits += exchange_pair(c, n, a, b, acell)
+                                bits += exchange_pair(c, n, a, b)
             else:
                 for a in range(n_agents):
-                    acell = c.pos[pb + 2 * a] * w + c.pos[pb + 2 * a + 1]
                     for b in range(n_agents):
                         if a != b and talk(c, n, a, b) != 0:
                             if link(c, n, a, b, step):
-                                bits += exchange_pair(c, n, a, b, acell)
+                                bits += exchange_pair(c, n, a, b)
             c.comm_bits[n] += bits
 
         @ti.func
