@@ -12,6 +12,7 @@ stepped on without a search (``detour_step``), and that a field repaired after c
 block holds the distances a field built afresh would (``field_repair``).
 """
 
+import dataclasses
 from collections import deque
 
 import numpy as np
@@ -217,3 +218,40 @@ def test_searches_are_guided_from_the_papers_grids_up():
         counts = engines[0]._loop.search_counts()
         # one search, or one step on a kept path, an agent step
         assert counts["guided"] + counts["plain"] + counts["kept"] == 2 * 20
+
+
+
+@pytest.mark.parametrize("config", [
+    ExperimentConfig(selector="cu-lvp", agents=4, size=30, maze_generator="corridors",
+                     maze_params={"width": 2}),
+    ExperimentConfig(selector="cu-jgr", agents=6, size=24, obstacle_prob=0.15,
+                     options=ModelOptions(revisit_limit=1)),
+    ExperimentConfig(selector="cu-lvp", agents=6, size=30, maze_generator="corridors",
+                     maze_params={"width": 2}, faults="dropout", faults_params={"rate": 0.02}),
+], ids=["corridors", "limit-1", "failures"])
+def test_blocked_bitsets_hold_the_maps_walls_and_cells_over_the_limit(config):
+    # a whole run's plain searches and goal fields read each agent's blocked bitset instead of
+    # its map and counts: in runs stopped at many rounds (walls learned by sensing and in
+    # exchanges and merges, counts over the limit, counts reset when an agent is stuck, maps
+    # lost when an agent fails), the bitset holds exactly the cells that are walls on the
+    # agent's map or stepped off more than the revisit limit
+    over_limit = 0
+    for cap in range(2, 120, 9):
+        capped = dataclasses.replace(config, options=dataclasses.replace(config.options,
+                                                                         round_cap=cap))
+        engines = []
+        run_batch(capped, [cap], engine_hook=engines.append)
+        loop, state = engines[0]._loop, engines[0].s
+        agents, h, w = state.known.shape[1:]
+        words = loop.segment("frame.blocked", "uint64")[0].reshape(agents, -1)
+        limit = config.options.revisit_limit
+        for a in range(agents):
+            bits = np.unpackbits(words[a].view(np.uint8), bitorder="little")[:h * w] != 0
+            blocks = (state.known[0, a] == 1).ravel()
+            if limit is not None:
+                over = (state.steps_off[0, a] > limit).ravel()
+                over_limit += int(np.count_nonzero(over & ~blocks))
+                blocks |= over
+            assert np.array_equal(bits, blocks), (cap, a)
+    if config.options.revisit_limit == 1:
+        assert over_limit > 0

@@ -111,6 +111,11 @@ class _FrameScratch:
     ``region_classes``: the numbers given so far.
     ``plan_dist``: the agent steps' path-planning distances, -1 between searches (``plan`` resets
     what it reached).
+    ``blocked``: per agent, a bitset of the cells its map holds as walls or stepped off more
+    than the revisit limit (``block``; built at a whole run's start and after the counts are
+    reset or the map is lost: ``blocked_build``): a whole run's plain searches and goal fields
+    read it, with the mark bitset, instead of the map (a quarter of a megabyte an agent at
+    512 x 512) and the counts (a megabyte).
     ``mark_cells`` (``mark_count`` of them, each flagged in ``mark_listed``): every cell where a
     live agent's map may hold an agent mark (each mark is written through ``mark``, or copied
     from a map whose marks are listed). Forgetting an agent's marks visits these cells, not its
@@ -179,6 +184,7 @@ class _FrameScratch:
                 "learned": (np.int32, agents * h * w, 0), "learned_count": (np.int32, agents, 0),
                 "pushed": (np.int32, agents, -1), "pair_seen": (np.int64, agents * agents, -1),
                 "region_fp": (np.int64, agents, 0), "plan_dist": (np.int32, h * w, -1),
+                "blocked": (np.uint64, agents * ((h * w + 63) // 64), 0),
                 "region_bits": (np.uint64, agents * ((h * w + 63) // 64), 0),
                 "region_class": (np.int32, agents, -1), "region_classes": (np.int32, 1, 0),
                 "mark_cells": (np.int32, h * w, 0), "mark_listed": (np.int8, h * w, 0),
@@ -370,12 +376,29 @@ def _core() -> SimpleNamespace:
         return ahead
 
     @ti.func
+    def blocked_words(c: ti.template(), n, a):
+        # where agent a of run n's blocked bitset starts in c.pu64
+        return k.seg(c, "frame.blocked", n) + a * ((c.hw + 63) >> 6)
+
+    @ti.func
+    def blocked_build(c: ti.template(), n, a):
+        # agent a's blocked bitset from its map and counts as they are now
+        bb = blocked_words(c, n, a)
+        ka = (n * c.n_agents + a) * c.hw
+        for q in range((c.hw + 63) >> 6):
+            c.pu64[bb + q] = ti.u64(0)
+        for x in range(c.hw):
+            if c.known[ka + x] == 1 or not k.within_limit(c.steps_off[ka + x], c.limit):
+                c.pu64[bb + (x >> 6)] |= bit(x)
+
+    @ti.func
     def unfield(c: ti.template(), n, a, x):
-        # cell x has come to block on agent a's map (a wall, or over the revisit limit): -1 in
-        # a's goal field when it has one, so a guided search tests agent marks only; listed in
-        # field_pending for the field's repair (field_repair) when it was open there (-1 in
-        # the count: more than the list's room)
+        # cell x has come to block on agent a's map (a wall, or over the revisit limit): set in
+        # its blocked bitset; -1 in a's goal field when it has one, so a guided search tests
+        # agent marks only; listed in field_pending for the field's repair (field_repair) when
+        # it was open there (-1 in the count: more than the list's room)
         if ti.static(hasattr(c, "seg_at")):
+            c.pu64[blocked_words(c, n, a) + (x >> 6)] |= bit(x)
             if c.p32[k.seg(c, "frame.field_goal", n) + a] >= 0:
                 fx = k.seg(c, "frame.goal_field", n) + a * c.hw + x
                 if c.p32[fx] >= 0:
@@ -791,6 +814,7 @@ def _core() -> SimpleNamespace:
 
     _BASE["core"] = got = SimpleNamespace(
         log_word=log_word, learn=learn, unfield=unfield, drop_field=drop_field,
+        blocked_words=blocked_words, blocked_build=blocked_build,
         field_pending_room=field_pending_room,
         agent_words=agent_words, marks_of=marks_of, mark_list=mark_list,
         own_mark_room=own_mark_room,
@@ -828,6 +852,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
     unfield, drop_field, agent_words = core.unfield, core.drop_field, core.agent_words
     mark_list, own_mark_room = core.mark_list, core.own_mark_room
     field_pending_room = core.field_pending_room
+    blocked_words, blocked_build = core.blocked_words, core.blocked_build
     forget_marks, reassign_run, ranks_update = core.forget_marks, core.reassign_run, core.ranks_update
     mark, unlist_marks = core.mark, core.unlist_marks
     close_round = core.close_round
@@ -1191,6 +1216,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 # field, which took them as they were, is dropped)
                 for x in range(hw):
                     c.steps_off[ka + x] = 0
+                blocked_build(c, n, i)
                 drop_field(c, n, i)
             sense_agent(c, n, i)
             exchange_run(c, n, i)
@@ -1198,10 +1224,10 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             return moved
 
         @ti.func
-        def field_opens(c: ti.template(), ka, x):
-            # cell x of the map at known[ka:] is open to a goal field: not a wall, and within
-            # the revisit limit (agent marks do not block)
-            return c.known[ka + x] != 1 and k.within_limit(c.steps_off[ka + x], c.limit)
+        def field_opens(c: ti.template(), bb, x):
+            # cell x is open to a goal field on the map whose blocked bitset is at c.pu64[bb:]:
+            # not a wall, and within the revisit limit (agent marks do not block)
+            return c.pu64[bb + (x >> 6)] & k.bit(x) == 0
 
         @ti.func
         def field_build(c: ti.template(), n, i, g, cut):
@@ -1212,7 +1238,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             # its distance, one apart from each open neighbour's value, as plan_guided needs)
             hw = c.hw
             w = c.w
-            ka = (n * c.n_agents + i) * hw
+            bb = blocked_words(c, n, i)
             fb = k.seg(c, "frame.goal_field", n) + i * hw
             qb = n * (hw + 1)
             if cut < 0:
@@ -1221,13 +1247,13 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
             else:
                 gr = ti.raw_div(g, w)
                 gc = g - gr * w
-                for x in range(hw):
-                    v = -1
-                    if field_opens(c, ka, x):
-                        xr = ti.raw_div(x, w)
-                        grid = ti.abs(xr - gr) + ti.abs(x - xr * w - gc)
-                        v = cut + 1 + ((cut + 1 + grid) & 1)  # the parity of grid
-                    c.p32[fb + x] = v
+                for r in range(c.h):  # row by row: no division per cell
+                    above = cut + 1 + ti.abs(r - gr)
+                    for col in range(w):
+                        x = r * w + col
+                        # the least value above cut with the parity of x's grid distance to g
+                        v = cut + 1 + ((above + ti.abs(col - gc)) & 1)
+                        c.p32[fb + x] = ti.select(field_opens(c, bb, x), v, -1)
             c.p32[fb + g] = 0
             c.queue[qb] = g
             head = 0
@@ -1239,7 +1265,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 if cut < 0:
                     for kn in ti.static(range(4)):
                         j = k.neighbour(cell, w, kn)
-                        if c.p32[fb + j] < 0 and field_opens(c, ka, j):
+                        if c.p32[fb + j] < 0 and field_opens(c, bb, j):
                             c.p32[fb + j] = d1
                             c.queue[qb + tail] = j
                             tail += 1
@@ -1698,9 +1724,11 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     c.p32[k.seg(c, "frame.field_slack", n) + i] = ti.select(
                         labelled > c.repair_ratio * (goal_dist + 1), 1, 0)
             if with_field == 0:
+                # a whole run keeps the blocked bitsets (guided): the search reads them
                 nr, nc, goal_dist, reached = k.plan(
                     c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc, gr, gc,
-                    c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
+                    c.order, c.prank, n * hw, c.use_prank, c.h, c.w, guided, c.pu64,
+                    blocked_words(c, n, i), c.twos, agent_words(c, n, i))
                 if ti.static(guided):
                     if c.guided != 0:
                         c.p64[k.seg(c, "frame.search_counts", n) + 1] += 1
@@ -1785,6 +1813,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                                 v = -1
                             set_cell(c.known, c.unk, c.twos, ka, (mb + a) * nw, x, v)
                             k.set_region(c, n, a, x, 0)
+                        blocked_build(c, n, a)
                         drop_field(c, n, a)  # its walls are lost
                         if ti.static(goal_mode):
                             c.goal[(mb + a) * 2] = c.pos[(mb + a) * 2]
@@ -1926,6 +1955,7 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 region_bits_run(c, n)
                 for a in range(c.n_agents):  # the maps may have changed since an earlier launch
                     drop_field(c, n, a)
+                    blocked_build(c, n, a)
                 starting = c.do_start
             while c.active[n] != 0:
                 if starting != 0:

@@ -370,9 +370,12 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
     @ti.func
     def plan(known: ti.template(), ka, steps_off: ti.template(), limit, dist: ti.template(), db,
              queue: ti.template(), qb, sr, sc, gr, gc, order: ti.template(), rank: ti.template(),
-             rb, use_rank, h, w):
+             rb, use_rank, h, w, by_bits: ti.template(), blocked: ti.template(), bb,
+             twos: ti.template(), ua):
         # mazex.kernels.plan for one agent: BFS from (sr, sc) up to the goal (walls, agent marks
         # and cells stepped off more than limit times block), then the trace-back; the next cell.
+        # With by_bits, what blocks is read from the map's bitsets instead of its cells and
+        # counts: blocked[bb:] (walls and cells over the limit) and twos[ua:] (agent marks).
         # dist[db:] must hold -1 at every cell on entry, and does again on return (only the
         # cells the BFS reached are reset: a search costs what it explores, not the grid).
         # Returns (next row, next col, the goal's distance (-1: unreachable), cells reached)
@@ -392,8 +395,13 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
                 d1 = dist[db + cell] + 1
                 for k in ti.static(range(4)):
                     j = neighbour(cell, w, k)
-                    v = known[ka + j]
-                    if dist[db + j] < 0 and opens(v, steps_off[ka + j], limit):
+                    enters = False
+                    if ti.static(by_bits):
+                        closed = blocked[bb + (j >> 6)] | twos[ua + (j >> 6)]
+                        enters = dist[db + j] < 0 and closed & bit(j) == 0
+                    else:
+                        enters = dist[db + j] < 0 and opens(known[ka + j], steps_off[ka + j], limit)
+                    if enters:
                         dist[db + j] = d1
                         queue[qb + tail] = j
                         tail += 1
