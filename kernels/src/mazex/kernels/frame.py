@@ -1724,11 +1724,17 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     c.p32[k.seg(c, "frame.field_slack", n) + i] = ti.select(
                         labelled > c.repair_ratio * (goal_dist + 1), 1, 0)
             if with_field == 0:
-                # a whole run keeps the blocked bitsets (guided): the search reads them
-                nr, nc, goal_dist, reached = k.plan(
-                    c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc, gr, gc,
-                    c.order, c.prank, n * hw, c.use_prank, c.h, c.w, guided, c.pu64,
-                    blocked_words(c, n, i), c.twos, agent_words(c, n, i))
+                reached = 0
+                goal_dist = 0
+                if ti.static(guided):  # a whole run keeps the blocked bitsets: read those
+                    nr, nc, goal_dist, reached = k.plan_by_bits(
+                        c.pu64, blocked_words(c, n, i), c.twos, agent_words(c, n, i), c.p32,
+                        plan_db, c.queue, qb, sr, sc, gr, gc, c.order, c.prank, n * hw,
+                        c.use_prank, c.h, c.w)
+                else:
+                    nr, nc, goal_dist, reached = k.plan(
+                        c.known, ka, c.steps_off, c.limit, c.p32, plan_db, c.queue, qb, sr, sc,
+                        gr, gc, c.order, c.prank, n * hw, c.use_prank, c.h, c.w)
                 if ti.static(guided):
                     if c.guided != 0:
                         c.p64[k.seg(c, "frame.search_counts", n) + 1] += 1

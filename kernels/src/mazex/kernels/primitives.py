@@ -370,15 +370,33 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
     @ti.func
     def plan(known: ti.template(), ka, steps_off: ti.template(), limit, dist: ti.template(), db,
              queue: ti.template(), qb, sr, sc, gr, gc, order: ti.template(), rank: ti.template(),
-             rb, use_rank, h, w, by_bits: ti.template(), blocked: ti.template(), bb,
-             twos: ti.template(), ua):
+             rb, use_rank, h, w):
         # mazex.kernels.plan for one agent: BFS from (sr, sc) up to the goal (walls, agent marks
         # and cells stepped off more than limit times block), then the trace-back; the next cell.
-        # With by_bits, what blocks is read from the map's bitsets instead of its cells and
-        # counts: blocked[bb:] (walls and cells over the limit) and twos[ua:] (agent marks).
         # dist[db:] must hold -1 at every cell on entry, and does again on return (only the
         # cells the BFS reached are reset: a search costs what it explores, not the grid).
         # Returns (next row, next col, the goal's distance (-1: unreachable), cells reached)
+        return search_to_goal(known, ka, steps_off, limit, dist, db, queue, qb, sr, sc, gr, gc,
+                              order, rank, rb, use_rank, h, w, False, dist, 0, dist, 0)
+
+    @ti.func
+    def plan_by_bits(blocked: ti.template(), bb, twos: ti.template(), ua, dist: ti.template(),
+                     db, queue: ti.template(), qb, sr, sc, gr, gc, order: ti.template(),
+                     rank: ti.template(), rb, use_rank, h, w):
+        # plan() reading what blocks from a map's bitsets instead of its cells and counts:
+        # blocked[bb:] (walls and cells stepped off more than the limit) and twos[ua:] (agent
+        # marks); the same search, the same answer
+        return search_to_goal(dist, 0, dist, -1, dist, db, queue, qb, sr, sc, gr, gc, order,
+                              rank, rb, use_rank, h, w, True, blocked, bb, twos, ua)
+
+    @ti.func
+    def search_to_goal(known: ti.template(), ka, steps_off: ti.template(), limit,
+                       dist: ti.template(), db, queue: ti.template(), qb, sr, sc, gr, gc,
+                       order: ti.template(), rank: ti.template(), rb, use_rank, h, w,
+                       by_bits: ti.template(), blocked: ti.template(), bb, twos: ti.template(),
+                       ua):
+        # plan() and plan_by_bits(): what blocks from known[ka:] and steps_off[ka:], or with
+        # by_bits from blocked[bb:] and twos[ua:]
         nr = sr
         nc = sc
         tail = 0
@@ -722,7 +740,7 @@ def _build() -> SimpleNamespace:  # noqa: C901 (one namespace of small functions
         is_cand=is_cand, bfs_cand=bfs_cand, bfs_from=bfs_from, fresh_dist=fresh_dist,
         note_dist=note_dist, dist_search=dist_search, slot_bfs=slot_bfs, member_bfs=member_bfs, slot_cand=slot_cand,
         nearest_at=nearest_at, nearest_first=nearest_first, beats=beats, tie_rank=tie_rank, nearer=nearer, step_back=step_back, step_back_rank=step_back_rank,
-        trace_step=trace_step, trace_back=trace_back, trace_path=trace_path, opens=opens, within_limit=within_limit, plan=plan, plan_guided=plan_guided, unex_at=unex_at,
+        trace_step=trace_step, trace_back=trace_back, trace_path=trace_path, opens=opens, within_limit=within_limit, plan=plan, plan_by_bits=plan_by_bits, plan_guided=plan_guided, unex_at=unex_at,
         trace_unex=trace_unex, manhattan=manhattan, ray=ray, hash_cell=hash_cell, set_insert=set_insert,
         ranks_run=ranks_run,
     )
