@@ -13,7 +13,8 @@ agents^b`` and each run's peak memory (the process's maximum resident set; each 
 own process).
 
 ``--targets`` runs the scale targets of the scaling issue, each in a fresh process (one Taichi
-thread, a warm kernel cache) stopped at its limit, and prints met or NOT met:
+thread, a warm kernel cache: a process before it compiles what the cache lacks, untimed) stopped
+at its limit, and prints met or NOT met:
 
 1. a 512 x 512 ``corridors`` maze of width 2, 64 agents, cu-lvp: at most 30 s a run;
 2. the same with hedac: at most 120 s;
@@ -47,13 +48,15 @@ _ONE_RUN = r"""
 import json, os, resource, sys, time
 os.environ["MAZEX_THREADS"] = "1"
 from mazex.core import ExperimentConfig, ModelOptions, run_batch
-sel, maze, params, size, agents, p, model = json.loads(sys.argv[1])
+sel, maze, params, size, agents, p, model, warm_only = json.loads(sys.argv[1])
 def config(**options):
     return ExperimentConfig(selector=sel, agents=agents, size=size, obstacle_prob=p,
                             maze_generator=maze, maze_params=params,
                             options=ModelOptions(**{**model, **options}))
 # warm-up: two rounds of the same run load the kernels it uses (some forms size theirs to the grid)
 run_batch(config(round_cap=2), [1])
+if warm_only:
+    sys.exit(0)
 cpu, wall = time.process_time(), time.perf_counter()
 row = run_batch(config(), [1])[0]
 print(json.dumps({"cpu": time.process_time() - cpu, "wall": time.perf_counter() - wall,
@@ -66,11 +69,23 @@ print(json.dumps({"cpu": time.process_time() - cpu, "wall": time.perf_counter() 
 def one_run(selector: str, maze: str, params: dict, size: int, agents: int, p: float = 0.85,
             limit: float | None = None, options: dict | None = None) -> dict | None:
     """One timed run in a fresh process (``options``: model options); ``None`` when it passed
-    ``limit`` seconds."""
-    arg = json.dumps([selector, maze, params, size, agents, p, options or {}])
+    ``limit`` seconds.
+
+    With a limit, a first process only loads the run's kernels, without a limit, and exits: a
+    kernel that is not in the cache yet is compiled there (minutes, for some forms at 512 x 512)
+    and written to the cache as the process ends. The timed process, stopped at the limit (plus a
+    minute for loading the cached kernels), would otherwise count the compile against the run,
+    and, being stopped, never write the cache: every later try would compile again and be
+    stopped again."""
+    def arg(warm_only: bool) -> str:
+        return json.dumps([selector, maze, params, size, agents, p, options or {}, warm_only])
+
+    if limit is not None:
+        subprocess.run([sys.executable, "-c", _ONE_RUN, arg(True)], stdout=subprocess.DEVNULL,
+                       check=True)
     try:
-        out = subprocess.run([sys.executable, "-c", _ONE_RUN, arg], capture_output=True, text=True,
-                             timeout=None if limit is None else limit + 60, check=True)
+        out = subprocess.run([sys.executable, "-c", _ONE_RUN, arg(False)], capture_output=True,
+                             text=True, timeout=None if limit is None else limit + 60, check=True)
     except subprocess.TimeoutExpired:
         return None
     return json.loads(out.stdout.strip().splitlines()[-1])
