@@ -116,18 +116,27 @@ def test_kept_paths_in_crowds_and_with_failures(monkeypatch):
     assert counts["detoured"] > 0
 
 
+def _blocking(known, steps_off, limit):
+    # the cells that block a search on an agent's map, flat: its walls, and the cells it stepped
+    # off more than limit times (no limit: walls only)
+    blocks = (known == 1).ravel()
+    if limit is not None:
+        blocks |= (steps_off > limit).ravel()
+    return blocks
+
+
 def _fresh_field(known, steps_off, limit, goal):
     # the goal field built afresh on an agent's map: BFS distances from the goal through the
-    # cells that are not walls and not stepped off more than limit times (-1 elsewhere)
-    h, w = known.shape
-    field = np.full(h * w, -1)
+    # cells that do not block (-1 elsewhere)
+    w = known.shape[1]
+    blocks = _blocking(known, steps_off, limit)
+    field = np.full(blocks.size, -1)
     field[goal] = 0
     todo = deque([goal])
     while todo:
         x = todo.popleft()
         for y in (x + w, x - w, x + 1, x - 1):
-            r, cc = divmod(y, w)
-            if field[y] < 0 and known[r, cc] != 1 and (limit is None or steps_off[r, cc] <= limit):
+            if field[y] < 0 and not blocks[y]:
                 field[y] = field[x] + 1
                 todo.append(y)
     return field
@@ -175,9 +184,7 @@ def test_goal_fields_are_bounds_and_repaired_fields_fresh_distances(monkeypatch,
             if cuts[a] >= 0:
                 cut = cuts[a]
                 cut_fields += 1
-                blocks = (state.known[0, a] == 1).ravel()
-                if limit is not None:
-                    blocks |= (state.steps_off[0, a] > limit).ravel()
+                blocks = _blocking(state.known[0, a], state.steps_off[0, a], limit)
                 assert np.all(field[blocks] == -1) and np.all(field[~blocks] >= 0), (maze, cap, a)
                 reached = fresh >= 0
                 assert np.all(field[reached] <= fresh[reached]), (maze, cap, a)
@@ -220,7 +227,6 @@ def test_searches_are_guided_from_the_papers_grids_up():
         assert counts["guided"] + counts["plain"] + counts["kept"] == 2 * 20
 
 
-
 @pytest.mark.parametrize("config", [
     ExperimentConfig(selector="cu-lvp", agents=4, size=30, maze_generator="corridors",
                      maze_params={"width": 2}),
@@ -247,11 +253,8 @@ def test_blocked_bitsets_hold_the_maps_walls_and_cells_over_the_limit(config):
         limit = config.options.revisit_limit
         for a in range(agents):
             bits = np.unpackbits(words[a].view(np.uint8), bitorder="little")[:h * w] != 0
-            blocks = (state.known[0, a] == 1).ravel()
-            if limit is not None:
-                over = (state.steps_off[0, a] > limit).ravel()
-                over_limit += int(np.count_nonzero(over & ~blocks))
-                blocks |= over
+            blocks = _blocking(state.known[0, a], state.steps_off[0, a], limit)
+            over_limit += int(np.count_nonzero(blocks & (state.known[0, a] != 1).ravel()))
             assert np.array_equal(bits, blocks), (cap, a)
     if config.options.revisit_limit == 1:
         assert over_limit > 0
