@@ -23,6 +23,21 @@ LONGEST_FIRST = ("test_readme.py", "test_faults.py", "test_baselines.py", "test_
                  "test_robot_failures.py", "test_fused.py", "test_study.py")
 
 
+def pytest_configure(config):
+    # on pytest-xdist's workers, the kernels several processes use are compiled beforehand, here,
+    # in pytest's own process (tests/suite_kernels.py; MAZEX_SUITE_WARM=0: not)
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    if os.environ.get("MAZEX_SUITE_WARM", "1") == "0" or config.option.collectonly:
+        return
+    import sys
+
+    sys.path.insert(0, os.path.dirname(__file__))
+    from suite_kernels import warm_before_workers
+
+    warm_before_workers()
+
+
 def pytest_collection_modifyitems(items):
     def rank(item):
         name = item.path.name
