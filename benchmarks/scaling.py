@@ -2,7 +2,7 @@
 
     python benchmarks/scaling.py [--selector cu-lvp] [--runs 5] [--sizes 15,30,50,100] [--agents 1,5,10,20,50]
     python benchmarks/scaling.py --fit [--selector cu-lvp]
-    python benchmarks/scaling.py --targets [--only 1,3]
+    python benchmarks/scaling.py --targets [--only 1,3] [--repeats 3]
 
 The table: each point is one batch of ``--runs`` seeded runs; it prints the mean rounds, seconds per
 run (batch wall time / runs) and milliseconds per round.
@@ -23,12 +23,16 @@ at its limit, and prints met or NOT met:
    paper's rules that run never ends (hedac's agents stop finding cells at about 69% coverage and
    walk on to the round cap), so this is the figure a researcher gets with the stall rule, and it
    does not make target 2 met.
+
+``--repeats N`` runs each target N times in turn and judges it by the median wall time (this
+machine's speed varies by 20% or more from one stretch to the next), printing every run.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import time
@@ -67,7 +71,8 @@ print(json.dumps({"cpu": time.process_time() - cpu, "wall": time.perf_counter() 
 
 
 def one_run(selector: str, maze: str, params: dict, size: int, agents: int, p: float = 0.85,
-            limit: float | None = None, options: dict | None = None) -> dict | None:
+            limit: float | None = None, options: dict | None = None,
+            warm: bool = True) -> dict | None:
     """One timed run in a fresh process (``options``: model options); ``None`` when it passed
     ``limit`` seconds.
 
@@ -76,11 +81,11 @@ def one_run(selector: str, maze: str, params: dict, size: int, agents: int, p: f
     and written to the cache as the process ends. The timed process, stopped at the limit (plus a
     minute for loading the cached kernels), would otherwise count the compile against the run,
     and, being stopped, never write the cache: every later try would compile again and be
-    stopped again."""
+    stopped again. ``warm=False`` skips that first process (the caller has just run it)."""
     def arg(warm_only: bool) -> str:
         return json.dumps([selector, maze, params, size, agents, p, options or {}, warm_only])
 
-    if limit is not None:
+    if limit is not None and warm:
         subprocess.run([sys.executable, "-c", _ONE_RUN, arg(True)], stdout=subprocess.DEVNULL,
                        check=True)
     try:
@@ -91,25 +96,41 @@ def one_run(selector: str, maze: str, params: dict, size: int, agents: int, p: f
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def targets(only: set[int] | None) -> None:
-    print("scale targets (one run each, one thread, fresh process, warm kernel cache):")
+def targets(only: set[int] | None, repeats: int = 1) -> None:
+    """Each target's run, ``repeats`` times in turn (one fresh process each); with more than one,
+    the verdict goes by the median wall time (a run stopped at its limit counts as over it)."""
+    each = "one run each" if repeats == 1 else f"median of {repeats} runs each"
+    print(f"scale targets ({each}, one thread, fresh process, warm kernel cache):")
     for i, (sel, maze, params, size, agents, limit, options) in enumerate(TARGETS, 1):
         if only and i not in only:
             continue
         what = f"{i}. {sel:6s} {maze}{params or ''} {size}x{size}, {agents} agents"
         if options:
             what += f", {options} (not the paper's rules)"
-        t = time.perf_counter()
-        got = one_run(sel, maze, params, size, agents, limit=limit, options=options)
-        if got is None:
-            spent = time.perf_counter() - t
-            print(f"  {what}: > {spent:.0f} s (stopped), target {limit:.0f} s: NOT met", flush=True)
-        else:
-            verdict = "met" if got["wall"] <= limit else "NOT met"
-            print(f"  {what}: {got['wall']:.1f} s ({got['rounds']} rounds, "
-                  f"coverage {got['coverage']:.4f}, "
-                  f"{1000 * got['cpu'] / got['rounds']:.1f} ms a round, {got['rss_mb']:.0f} MB), "
-                  f"target {limit:.0f} s: {verdict}", flush=True)
+        walls, last = [], None
+        for r in range(repeats):
+            t = time.perf_counter()
+            got = one_run(sel, maze, params, size, agents, limit=limit, options=options,
+                          warm=r == 0)
+            walls.append(float("inf") if got is None else got["wall"])
+            if got is None and repeats == 1:
+                spent = time.perf_counter() - t
+                print(f"  {what}: > {spent:.0f} s (stopped), target {limit:.0f} s: NOT met",
+                      flush=True)
+            last = got or last
+        if last is None:
+            if repeats > 1:
+                print(f"  {what}: every run stopped past {limit:.0f} s, target {limit:.0f} s: "
+                      f"NOT met", flush=True)
+            continue
+        wall = statistics.median(walls)
+        verdict = "met" if wall <= limit else "NOT met"
+        runs = "" if repeats == 1 else \
+            f" (runs {', '.join('stopped' if w == float('inf') else f'{w:.1f}' for w in walls)} s)"
+        print(f"  {what}: {'> limit' if wall == float('inf') else f'{wall:.1f} s'}{runs} "
+              f"({last['rounds']} rounds, coverage {last['coverage']:.4f}, "
+              f"{1000 * last['cpu'] / last['rounds']:.1f} ms a round, {last['rss_mb']:.0f} MB), "
+              f"target {limit:.0f} s: {verdict}", flush=True)
 
 
 def fit(selector: str) -> None:
@@ -164,9 +185,13 @@ def main() -> None:
     ap.add_argument("--fit", action="store_true", help="fitted exponents and peak memory")
     ap.add_argument("--targets", action="store_true", help="the scale targets, met or NOT met")
     ap.add_argument("--only", default="", help="with --targets: their numbers, e.g. 1,3")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="with --targets: runs of each, the verdict by their median")
     args = ap.parse_args()
     if args.targets:
-        targets({int(x) for x in args.only.split(",") if x})
+        if args.repeats < 1:
+            ap.error("--repeats must be at least 1")
+        targets({int(x) for x in args.only.split(",") if x}, args.repeats)
     elif args.fit:
         fit(args.selector)
     else:
