@@ -109,6 +109,14 @@ def cache_folder() -> Path:
                 or impl.current_cfg().offline_cache_file_path)
 
 
+def _paths(combo: tuple) -> tuple[bool, ...]:
+    """The ``fused`` options a combination runs with: the whole-run kernel, and for the paper's
+    selectors with the paper's comm model and partitioner also the step-by-step path."""
+    selector, comm, partitioner, faults = combo
+    paper = (comm, partitioner, faults) == ("broadcast", "voronoi", "none")
+    return (True, False) if paper and selector in STEP_BY_STEP else (True,)
+
+
 def compile_group(index: int) -> int:
     """Compile group ``index``'s kernels (nothing when its stamp is there), write them to the
     cache and then the stamp; returns an exit status."""
@@ -121,9 +129,9 @@ def compile_group(index: int) -> int:
     stamp = folder / f"mazex-suite-{index}-{source_hash()}"
     if stamp.exists():
         return 0
-    for selector, comm, partitioner, faults in groups()[index]:
-        for fused in (True, False) if selector in STEP_BY_STEP and comm == "broadcast" \
-                and partitioner == "voronoi" and faults == "none" else (True,):
+    for combo in groups()[index]:
+        selector, comm, partitioner, faults = combo
+        for fused in _paths(combo):
             run_batch(ExperimentConfig(selector=selector, comm=comm, partitioner=partitioner,
                                        faults=faults, agents=2, size=7, obstacle_prob=0.5,
                                        options=ModelOptions(fused=fused)), [0])
