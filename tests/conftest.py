@@ -30,10 +30,7 @@ def pytest_configure(config):
         return
     if os.environ.get("MAZEX_SUITE_WARM", "1") == "0" or config.option.collectonly:
         return
-    import sys
-
-    sys.path.insert(0, os.path.dirname(__file__))
-    from suite_kernels import warm_before_workers
+    from suite_kernels import warm_before_workers  # tests/ is on sys.path, as for conftest.py
 
     warm_before_workers()
 

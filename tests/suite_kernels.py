@@ -30,6 +30,8 @@ import sys
 import time
 from pathlib import Path
 
+from mazex.core.warm import SELECTORS
+
 ROOT = Path(__file__).resolve().parent.parent
 
 #: the combinations (selector, comm, partitioner, faults) that two or more of the suite's
@@ -60,8 +62,8 @@ SHARED = (
     ("minpos", "broadcast", "geodesic-voronoi", "none", 12.0),
     ("hungarian", "broadcast", "geodesic-voronoi", "none", 11.5),
 )
-#: selectors whose step-by-step kernels are compiled too
-STEP_BY_STEP = ("nf", "cu-mnm", "cu-jgr", "cu-bso", "cu-lvp", "hedac")
+#: selectors whose step-by-step kernels are compiled too: the paper's six, as ``make`` warms them
+STEP_BY_STEP = SELECTORS
 #: the environment switches that choose which kernels a process compiles
 SWITCHES = ("MAZEX_THREADS", "MAZEX_ADVANCED_OPT", "MAZEX_CFG_OPT", "MAZEX_PYTHON_FIRST")
 #: the most seconds the step may take before the suite goes on without it
@@ -98,17 +100,6 @@ def source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def cache_folder() -> Path:
-    """Taichi's kernel cache folder (``TI_OFFLINE_CACHE_FILE_PATH``, else its default)."""
-    from mazex.kernels import runtime
-
-    runtime.ensure_init()
-    from taichi.lang import impl
-
-    return Path(os.environ.get("TI_OFFLINE_CACHE_FILE_PATH")
-                or impl.current_cfg().offline_cache_file_path)
-
-
 def _paths(combo: tuple) -> tuple[bool, ...]:
     """The ``fused`` options a combination runs with: the whole-run kernel, and for the paper's
     selectors with the paper's comm model and partitioner also the step-by-step path."""
@@ -125,7 +116,8 @@ def compile_group(index: int) -> int:
     from mazex.core import ExperimentConfig, ModelOptions, run_batch
     from mazex.kernels import runtime
 
-    folder = cache_folder()
+    runtime.ensure_init()
+    folder = Path(runtime.cache_folder())
     stamp = folder / f"mazex-suite-{index}-{source_hash()}"
     if stamp.exists():
         return 0

@@ -41,15 +41,20 @@ CACHE_LIMIT_MB = 1024
 STALE_LOCK_SECONDS = 120
 
 
+def cache_folder() -> str:
+    """Taichi's kernel cache folder: ``TI_OFFLINE_CACHE_FILE_PATH``, else Taichi's default
+    (Taichi must be imported)."""
+    from taichi.lang import impl
+
+    return os.environ.get("TI_OFFLINE_CACHE_FILE_PATH") or impl.default_cfg().offline_cache_file_path
+
+
 def _clear_stale_cache_lock() -> None:
     """Remove the kernel cache's lock when a process that was killed while it held it (at its
     exit, writing what it compiled) left it behind. Taichi never removes such a lock: every
     later process then warns that the lock failed, loads nothing from the cache and saves
     nothing to it, so each compiles every kernel again (minutes), until someone cleans it."""
-    from taichi.lang import impl
-
-    folder = os.environ.get("TI_OFFLINE_CACHE_FILE_PATH") or impl.default_cfg().offline_cache_file_path
-    lock = os.path.join(folder, "ticache.lock")
+    lock = os.path.join(cache_folder(), "ticache.lock")
     try:
         if time.time() - os.path.getmtime(lock) > STALE_LOCK_SECONDS:
             os.remove(lock)
