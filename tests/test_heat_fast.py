@@ -292,3 +292,117 @@ def test_hedac_whole_runs_where_the_nearest_unknown_cell_lies_beyond_the_balls(a
         return [strip_timing(r) for r in run_batch(config, [7, 8])]
 
     assert rows(True) == rows(False)
+
+
+def _decide_all(known, blocked, region, here, targets, alpha, iterations):
+    """heat_one's ``decide`` answer per grid, in a kernel of its own (the whole-run form asks
+    it the same): the target holding the first largest of its values (1 at the answer and 0
+    elsewhere when a bound settled it, else the exact values), or -1 when no unknown cell is
+    reachable. Grids one after another in one part of the heat scratch."""
+    import taichi as ti
+
+    from mazex.kernels.heat_cone import HEAT_SLOT, heat_pool
+
+    heat_one, _ = heat_pool(1, HEAT_SLOT)
+    i8 = ti.types.ndarray(dtype=ti.i8, ndim=1)
+    i32 = ti.types.ndarray(dtype=ti.i32, ndim=1)
+    f64 = ti.types.ndarray(dtype=ti.f64, ndim=1)
+    global _DECIDE_K
+    if _DECIDE_K is None:
+        @ti.kernel
+        def decide_k(known: i8, blocked: i8, region: i8, here: i32, targets: i32, vals: f64,
+                     found: i32, alpha: ti.f64, big_t: ti.i32, h: ti.i32, w: ti.i32, n: ti.i32):
+            ti.loop_config(serialize=True)
+            for g in range(n):
+                hw = h * w
+                found[g] = heat_one(0, 0, known, g * hw, blocked, g * hw, 0, region, g * hw,
+                                    here[2 * g], here[2 * g + 1], targets, 8 * g, 4, vals, 4 * g,
+                                    alpha, big_t, h, w, True)
+
+        _DECIDE_K = decide_k
+    n, h, w = known.shape
+    vals = np.zeros(4 * n)
+    found = np.zeros(n, dtype=np.int32)
+    _DECIDE_K(known.astype(np.int8).reshape(-1), blocked.astype(np.int8).reshape(-1),
+              region.astype(np.int8).reshape(-1), here.astype(np.int32).reshape(-1),
+              targets.astype(np.int32).reshape(-1).copy(), vals, found, float(alpha),
+              int(iterations), h, w, n)
+    vals = np.where(targets[..., 0] >= 0, vals.reshape(n, 4), -1.0)
+    return np.where(found != 0, np.argmax(vals, axis=1), -1)
+
+
+_DECIDE_K = None
+
+
+def _ringed_map(rng, n, h, w, open_ground=False):
+    # a map as the whole-run form gets them (the grid's outer ring walls): corridors on the
+    # odd rows with random openings between them and a few open rooms (where two neighbours of
+    # a cell often read the same cells: twins), or open ground with random walls; few unknown
+    # cells, agent marks, the agent on a free cell
+    known = np.full((n, h, w), WALL, dtype=np.int8)
+    if open_ground:
+        known[:, 1:-1, 1:-1] = np.where(rng.random((n, h - 2, w - 2)) < 0.25, WALL, 0)
+    else:
+        known[:, 1:-1:2, 1:-1] = 0
+    for i in range(n):
+        for r in range(2, h - 1, 2):
+            known[i, r, rng.integers(1, w - 1, 3)] = 0
+        for _ in range(2):
+            r, c = rng.integers(1, h - 5), rng.integers(1, w - 5)
+            known[i, r:r + rng.integers(2, 5), c:c + rng.integers(2, 5)] = 0
+        free = np.argwhere(known[i] == 0)
+        for r, c in free[rng.choice(len(free), rng.integers(1, 4), replace=False)]:
+            known[i, r, c] = UNKNOWN
+        for r, c in free[rng.choice(len(free), 2, replace=False)]:
+            known[i, r, c] = AGENT
+    blocked = rng.random((n, h, w)) < 0.03
+    region = np.ones((n, h, w), dtype=bool)
+    here = np.zeros((n, 2), dtype=np.int32)
+    for i in range(n):
+        free = np.argwhere(known[i] == 0)
+        here[i] = free[rng.integers(len(free))]
+        known[i, here[i, 0], here[i, 1]] = AGENT
+    return known, blocked, region, here
+
+
+@pytest.mark.parametrize("alpha,iterations", [(10.0, 100), (10.0, 30), (2.5, 7), (0.5, 40)])
+def test_decide_names_the_first_largest_value_of_the_full_field(alpha, iterations):
+    # hedac's whole-run form asks only which neighbour holds the largest value (the first of
+    # equal ones), and stops as soon as its bounds settle it (the contraction bound, the Green
+    # bound, and with alpha 0.5, where the Green weights do not hold, the refined one) or drops
+    # a twin: the answer must be the exact values' on maze-like maps with far unknown cells,
+    # open rooms (twins) and open ground
+    rng = np.random.default_rng(int(alpha * 10) + iterations)
+    cases = [_ringed_map(rng, 80, 31, 31), _ringed_map(rng, 60, 21, 33),
+             _ringed_map(rng, 80, 17, 16, open_ground=True)]
+    for known, blocked, region, here in cases:
+        h, w = known.shape[1:]
+        targets = _neighbours(here, h, w)
+        want, reach = _reference(known, blocked, region, here, targets, alpha, iterations,
+                                 np.ones(len(here), dtype=bool))
+        got = _decide_all(known, blocked, region, here, targets, alpha, iterations)
+        on = targets[..., 0] >= 0
+        first = np.argmax(np.where(on, want, -1.0), axis=1)
+        assert np.array_equal(got[reach], first[reach])
+        assert (got[~reach] == -1).all()
+
+
+def test_decide_drops_a_twin_and_names_the_first_of_equal_values():
+    # the agent at (2, 2), its down (3, 2) and right (2, 3) neighbours both read only (3, 3)
+    # (the agent's cell is a mark, up and left are walls), which leads down a corridor to the one
+    # unknown cell, 15 steps away (beyond both balls): the two values are equal bit for bit at
+    # every sweep, so the answer is the first, down (0); mirrored, up (1) before left (3)
+    known = np.full((1, 9, 15), WALL, dtype=np.int8)
+    for r, c in [(3, 2), (2, 3), (3, 3), (4, 3), (5, 3)] + [(6, c) for c in range(3, 14)]:
+        known[0, r, c] = 0
+    known[0, 2, 2] = AGENT
+    known[0, 6, 13] = UNKNOWN
+    none = np.zeros(known.shape, dtype=bool)
+    for flip, here, first in ((False, (2, 2), 0), (True, (6, 12), 1)):
+        k = known[:, ::-1, ::-1].copy() if flip else known
+        here = np.array([here], dtype=np.int32)
+        targets = _neighbours(here, 9, 15)
+        want, reach = _reference(k, none, ~none, here, targets, 10.0, 100, np.ones(1, dtype=bool))
+        twins = [j for j in range(4) if want[0, j] == want[0].max()]
+        assert reach[0] and len(twins) == 2 and twins[0] == first and want[0].max() > 0
+        assert _decide_all(k, none, ~none, here, targets, 10.0, 100).tolist() == [first]

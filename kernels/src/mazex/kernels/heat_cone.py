@@ -46,10 +46,17 @@ three sweeps, without the whole grid's masked map, cone and list. A ball that ca
 unknown cell (the nearest lies farther from the agent than the radius plus one) cannot settle
 anything, as its lower bounds stay 0, and is skipped. Otherwise it stops as soon as a
 bound on the remaining change of the values settles the answer: the sup-norm contraction bound,
-or, once the leader is ahead at all, one that weighs every change and value by its distance from
-the targets (targets far from every unknown cell hold tiny values that the first bound cannot
-separate; they used to run to the fixed point, some 75 sweeps). It falls back on the exact values
-where neither can. That whole computation builds no masked map either: the ball's reach search
+or, once the leader is ahead at all, the Green bound. That one weighs each cell's change by a
+bound of how much of it can still reach the targets, a weight per distance level that falls by
+about the field's own decay (1/12 a step in a corridor), and it is relative throughout: each
+float value lies within a relative ``(1 +- 6 2**-53)^t`` of the exact iterate. Targets far from
+every unknown cell hold values of some ``10^-30 S``, which no bound with an absolute rounding
+term, nor one that decays by the contraction factor 4/14 a step, can separate: before it, about
+a fifth of these calls ran to the fixed point, some 80 sweeps. Before any of it, a target that is
+an earlier one's twin (the same open neighbours and source term: equal bit for bit at every
+sweep, so never the answer) is dropped; twins used to run to the fixed point as well. It falls
+back on the exact values where no bound settles it. That whole computation builds no masked
+map either: the ball's reach search
 has already found an unknown cell, so it runs on the unpadded grid (every map holds the grid's
 outer ring as walls), reads each cell's masked value from the maps where it needs one, marks the
 cone by a visit stamp, and counts ``S`` over the grid only when a source lies in the cone (with
@@ -117,9 +124,11 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
     ``U = S / alpha``). The targets' next values, formed from ``u_t``, then lie within ``R`` of
     their values at sweep ``T``, ``R = (rho d_t + (T - t + 2) 16 2**-53 U) / (1 - rho)`` (a
     generous bound); once the largest is more than ``2 R`` above every other, it stays the
-    largest. Otherwise (values that stay close, ties) the sweeps go on to the fixed point or
-    ``T`` and the answer comes from the exact values, as without ``decide``. A single target is
-    the answer without any sweep.
+    largest. The Green bound (``_green_weights``) settles most of the rest. Otherwise (values
+    that stay close) the sweeps go on to the fixed point or ``T`` and the answer comes from the
+    exact values, as without ``decide``. A single target is the answer without any sweep.
+    ``decide`` takes a target that is an earlier one's twin off the grid, in ``targets`` too
+    (``_drop_twins``).
     """
     ti = ensure_init()
     fb = ti.FieldsBuilder()
@@ -141,6 +150,10 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
     # largest change and the largest value
     sd = field(ti.i32, cap_s)
     le, lv = (field(ti.f64, cap_s) for _ in range(2))
+    # the Green bound's (see _green_weights): per distance level, the largest weight a listed
+    # cell there gets from its neighbours one level nearer, at its own level and one farther,
+    # and the weight the targets' rows give it
+    w_in, w_same, w_out, w_rows = (field(ti.f64, cap_s) for _ in range(4))
     tree = fb.finalize()
 
     @ti.func
@@ -633,6 +646,178 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         return (se * (1.0 + 1e-9) + 6.0 * g6 * ti.cast(big_t - t + 2, ti.f64) * sv_ * 1.001) * (1.0 + 1e-9)
 
     @ti.func
+    def _row_slot(y, k: ti.template()):
+        # slot row y's neighbour slot k (down, up, right, left)
+        x = nb0[y]
+        if ti.static(k == 1):
+            x = nb1[y]
+        elif ti.static(k == 2):
+            x = nb2[y]
+        elif ti.static(k == 3):
+            x = nb3[y]
+        return x
+
+    @ti.func
+    def _row_pair(y, zero):
+        # slot row y's neighbour slots other than the zero slot: (how many, the lower, the
+        # higher), the last two meaningful when there are at most two
+        n = 0
+        a = zero
+        b = zero
+        for k in ti.static(range(4)):
+            x = _row_slot(y, k)
+            if x != zero:
+                n += 1
+                if n == 1:
+                    a = x
+                else:
+                    b = x
+        return n, ti.min(a, b), ti.max(a, b)
+
+    @ti.func
+    def _drop_twins(sb, hw, zero, targets: ti.template(), tb, n_targets, h, w, wp):
+        # Takes off the grid (row -1) each target whose row is an earlier target's twin: the
+        # same source term and divisor, and the same slots read, at most two of them besides
+        # the zero slot (+0.0). A value is ((((down + up) + right) + left) + s) / div: with at
+        # most two terms that are not +0.0 every order gives the same sum, so twins hold equal
+        # values bit for bit at every sweep (two cells share at most two neighbours). The
+        # answer is the first of equal largest values, never a later twin; and without them
+        # no bound has to part two values that never part.
+        for k2 in range(1, n_targets):
+            if _target(targets, tb + 2 * k2, h, w, wp) >= 0:
+                y2 = sb + hw + k2
+                n2, a2, b2 = _row_pair(y2, zero)
+                twin = 0
+                for k1 in range(k2):
+                    if twin == 0 and n2 <= 2 and _target(targets, tb + 2 * k1, h, w, wp) >= 0:
+                        y1 = sb + hw + k1
+                        n1, a1, b1 = _row_pair(y1, zero)
+                        if n1 == n2 and a1 == a2 and (n2 < 2 or b1 == b2) and sv[y1] == sv[y2] \
+                                and dv[y1] == dv[y2]:
+                            twin = 1
+                if twin != 0:
+                    targets[tb + 2 * k2] = -1
+
+    @ti.func
+    def _green_weights(sb, m, max_d, n_targets, zero, hw, targets: ti.template(), tb, h, w,
+                       alpha):
+        # Weights Z_d per distance level d from the targets (in lv), for a bound of how far
+        # every target can still rise (_green_rise). The list's sweeps are u_{s+1} = P u_s + b
+        # with P >= 0 (P[y][x] = 1 / dv(y) for each listed neighbour x of a listed y), so in
+        # exact arithmetic the changes e_s = u_s - u_{s-1} are >= 0 and e_{s+1} = P e_s. A
+        # target g's value, its row r_g applied to u_{T-1}, then still rises after sweep t by
+        # r_g (u_{T-1} - u_t) <= q e_t, q the solution of q = q0 + q P (q0 the rows' weights
+        # 1 / dv(g) at the cells they read, summed over the targets), that is
+        # q(y) = q0(y) + sum of q(x) / dv(x) over y's listed neighbours x. Any q' >= q0 + q' P
+        # is at least q: here q' is Z_d at every listed cell of level d, from the largest weights per
+        # level towards each neighbouring level (a listed neighbour's level differs by at most
+        # one), so Z needs (1 - B_d) Z_d >= Q_d + A_d Z_{d-1} + C_d Z_{d+1}. That tridiagonal
+        # system is solved with coefficients raised by a relative 1e-6, and each inequality
+        # is then checked with the unraised ones and a margin over the check's own rounding.
+        # Z falls by about the field's own decay a level (1/12 in a corridor), where a bound
+        # by the contraction factor (4/14 a step) falls far slower than the values it must
+        # separate. Returns 1 when Z holds, -1 when not (small alpha: a level's system is then
+        # not diagonally dominant).
+        ok = 1
+        # a listed cell's 1 / dv from its divisor (open count + alpha), without a division
+        inv0 = 1.0 / alpha
+        inv1 = 1.0 / (1.0 + alpha)
+        inv2 = 1.0 / (2.0 + alpha)
+        inv3 = 1.0 / (3.0 + alpha)
+        inv4 = 1.0 / (4.0 + alpha)
+        for l in range(max_d + 2):
+            w_in[sb + l] = 0.0
+            w_same[sb + l] = 0.0
+            w_out[sb + l] = 0.0
+            w_rows[sb + l] = 0.0
+        for q in range(m):
+            y = sb + q
+            dy = sd[y]
+            a = 0.0
+            b = 0.0
+            c = 0.0
+            for k in ti.static(range(4)):
+                x = _row_slot(y, k)
+                if x != zero:
+                    # P[x][y]: y is x's listed neighbour too
+                    n_open = ti.cast(dv[x] - alpha + 0.5, ti.i32)
+                    wx = ti.select(n_open <= 1, ti.select(n_open == 0, inv0, inv1),
+                                   ti.select(n_open == 2, inv2, ti.select(n_open == 3, inv3, inv4)))
+                    dx = sd[x]
+                    if dx == dy - 1:
+                        a += wx
+                    elif dx == dy:
+                        b += wx
+                    elif dx == dy + 1:
+                        c += wx
+                    else:
+                        ok = 0
+            w_in[sb + dy] = ti.max(w_in[sb + dy], a)
+            w_same[sb + dy] = ti.max(w_same[sb + dy], b)
+            w_out[sb + dy] = ti.max(w_out[sb + dy], c)
+        for k in range(n_targets):
+            r, c, on = _target_rc(targets, tb, k, h, w)
+            if on:
+                t_s = sb + hw + k
+                for kk in ti.static(range(4)):
+                    x = _row_slot(t_s, kk)
+                    if x != zero:
+                        w_rows[sb + sd[x]] += 1.0 / dv[t_s]
+        # Thomas's algorithm: forward (le: gamma_d, lv: the right-hand side), then back (lv: Z)
+        up = 1.0 + 1e-6
+        gam = 0.0
+        rhs = 0.0
+        for d in range(max_d + 1):
+            if ok != 0:
+                den = 1.0 - w_same[sb + d] * up - w_in[sb + d] * up * gam
+                if den < 1e-3:
+                    ok = 0
+                else:
+                    gam = w_out[sb + d] * up / den
+                    rhs = (w_rows[sb + d] * up + w_in[sb + d] * up * rhs) / den
+                    le[sb + d] = gam
+                    lv[sb + d] = rhs
+        if ok != 0:
+            z = 0.0
+            lb = max_d
+            while lb >= 0:
+                z = lv[sb + lb] + le[sb + lb] * z
+                lv[sb + lb] = z
+                lb -= 1
+            lv[sb + max_d + 1] = 0.0
+            for d in range(max_d + 1):
+                z_in = 0.0
+                if d >= 1:
+                    z_in = lv[sb + d - 1]
+                terms = (w_rows[sb + d] + w_in[sb + d] * z_in + w_same[sb + d] * lv[sb + d]
+                         + w_out[sb + d] * lv[sb + d + 1])
+                if not (lv[sb + d] - terms >= 1e-9 * (lv[sb + d] + terms)):
+                    ok = 0
+        return ti.select(ok != 0, 1, -1)
+
+    @ti.func
+    def _green_rise(sb, m, max_d, t):
+        # An upper bound of every target's rise from u_{t+1} to u_T in exact arithmetic:
+        # sum_y Z_{d(y)} E(y) (_green_weights), E(y) a bound of the exact change e_t(y) from the
+        # floats u_t, u_{t-1} in the two buffers. Each float value lies within a relative
+        # (1 +- g)^s of the exact iterate u_s, g = 6 units of 2**-53: a value is its exact
+        # update of the previous floats within a relative g (four additions of non-negative
+        # terms and a division), and F(c u) <= c F(u) for c >= 1 (>= for c <= 1), F monotone.
+        # So e_t <= |u_t - u_{t-1}| + 3 t g max(u_t, u_{t-1}).
+        for l in range(max_d + 1):
+            le[sb + l] = 0.0
+        slack = 3.0 * ti.cast(t, ti.f64) * 6.0 * 1.1102230246251565e-16
+        for q in range(m):
+            a = ua[sb + q]
+            b = ub[sb + q]
+            l = sb + sd[sb + q]
+            le[l] += ti.abs(a - b) + slack * ti.max(a, b)
+        rise = 0.0
+        for l in range(max_d + 1):
+            rise += lv[sb + l] * le[sb + l]
+        return rise * (1.0 + 1e-9)
+
+    @ti.func
     def _open_at(lazy: ti.template(), mb, j, known: ti.template(), kb, blocked: ti.template(),
                  bb, thr, region: ti.template(), rb):
         # 1 when cell j is open: the padded masked map's entry, or with lazy the masked value
@@ -886,6 +1071,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             decided = 0
             best = -1
             if ti.static(decide):
+                _drop_twins(sb, hw, zero, targets, tb, n_targets, h, w, wp)
                 n_valid = 0
                 for k in range(n_targets):
                     if _target(targets, tb + 2 * k, h, w, wp) >= 0:
@@ -898,7 +1084,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             # sweeps 1..T-1 over the window k_chg - 1 <= dsrc <= t - 1 (see the module doc)
             last = 0
             k_chg = 0
-            next_check = 4  # the first sweep the refined bound may be tried
+            next_check = 4  # the first sweep the distance-weighted bounds may be tried
+            green = 0  # the Green bound's weights: 0 not made yet, 1 made, -1 they do not hold
             for t in range(1, big_t):
                 if decided != 0:
                     break
@@ -938,16 +1125,36 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                             if not (vb_best - vals[vb + k] > 2.0 * bound):
                                 apart = 0
                     if apart == 0 and gap > 0.0 and t >= next_check:
-                        # the refined bound (_refined): the same test with a bound that
-                        # weighs each change and value by its distance from the targets;
-                        # tried once the leader is ahead at all, then every third sweep
+                        # tried once the leader is ahead at all, then every third sweep: the
+                        # Green bound (_green_weights), or where its weights do not hold the
+                        # refined one (_refined), which weighs each change and value by the
+                        # contraction factor to the power of its distance from the targets
                         next_check = t + 3
-                        bound2 = _refined(sb, m, max_d, rho, dmax, u_max, t, big_t)
+                        if green == 0:
+                            green = _green_weights(sb, m, max_d, n_targets, zero, hw, targets,
+                                                   tb, h, w, alpha)
                         apart = 1
-                        for k in range(n_targets):
-                            if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
-                                if not (vb_best - vals[vb + k] > 2.0 * bound2):
-                                    apart = 0
+                        if green > 0:
+                            # the leader's float value at T is at least its value now, less the
+                            # rounding of sweeps t + 1 .. T; another's at most its value now plus
+                            # its exact rise, plus the same rounding
+                            rise = _green_rise(sb, m, max_d, t)
+                            g6 = 6.0 * 1.1102230246251565e-16
+                            g_now = ti.cast(t + 1, ti.f64) * g6
+                            g_end = ti.cast(big_t, ti.f64) * g6
+                            low = vb_best * (1.0 - g_now) * (1.0 - g_end) * (1.0 - 1e-9)
+                            for k in range(n_targets):
+                                if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                                    high = ((vals[vb + k] * (1.0 + 2.0 * g_now) + rise)
+                                            * (1.0 + 2.0 * g_end) * (1.0 + 1e-9))
+                                    if not (low > high):
+                                        apart = 0
+                        else:
+                            bound2 = _refined(sb, m, max_d, rho, dmax, u_max, t, big_t)
+                            for k in range(n_targets):
+                                if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
+                                    if not (vb_best - vals[vb + k] > 2.0 * bound2):
+                                        apart = 0
                     if apart != 0:
                         decided = 1
                         best = b
