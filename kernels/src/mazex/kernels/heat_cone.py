@@ -1204,7 +1204,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
 
 
 #: a whole-run kernel holds each run's heat scratch in a part of one of these sizes (grid entries
-#: and as many slots, about 100 bytes an entry): the smallest that holds the grid's
+#: and as many slots, about 130 bytes an entry): the smallest that holds the grid's
 #: (H + 2) * (W + 2) + 1 entries, so about 179 x 179, 360 x 360, 722 x 722 and 1022 x 1022 cells.
 #: Each size is its own compiled kernel and scratch, made on first use.
 HEAT_SLOTS = (1 << 15, 1 << 17, 1 << 19, 1 << 20)
