@@ -11,6 +11,7 @@ from mazex.kernels import heat_field
 from mazex.kernels import reference as ref
 from mazex.kernels.heat_cone import heat_at
 
+from conftest import PROFILE, examples
 from invariants import strip_timing
 
 NEIGH = np.array(((1, 0), (-1, 0), (0, 1), (0, -1)), dtype=np.int32)
@@ -365,16 +366,21 @@ def _ringed_map(rng, n, h, w, open_ground=False):
     return known, blocked, region, here
 
 
-@pytest.mark.parametrize("alpha,iterations", [(10.0, 100), (10.0, 30), (2.5, 7), (0.5, 40)])
+@pytest.mark.parametrize("alpha,iterations", [(10.0, 100), (10.0, 30), (2.5, 7), (0.5, 40),
+                                              (1.0, 100), (10.0, 4)])
 def test_decide_names_the_first_largest_value_of_the_full_field(alpha, iterations):
     # hedac's whole-run form asks only which neighbour holds the largest value (the first of
     # equal ones), and stops as soon as its bounds settle it (the contraction bound, the Green
     # bound, and with alpha 0.5, where the Green weights do not hold, the refined one) or drops
     # a twin: the answer must be the exact values' on maze-like maps with far unknown cells,
-    # open rooms (twins) and open ground
-    rng = np.random.default_rng(int(alpha * 10) + iterations)
-    cases = [_ringed_map(rng, 80, 31, 31), _ringed_map(rng, 60, 21, 33),
-             _ringed_map(rng, 80, 17, 16, open_ground=True)]
+    # open rooms (twins) and open ground. The long profile draws 20 times as many maps from a
+    # fresh seed (the failure message names it)
+    seed = int(alpha * 10) + iterations
+    if PROFILE == "long":
+        seed = int(np.random.SeedSequence().entropy % 2**32)
+    rng = np.random.default_rng(seed)
+    cases = [_ringed_map(rng, examples(80), 31, 31), _ringed_map(rng, examples(60), 21, 33),
+             _ringed_map(rng, examples(80), 17, 16, open_ground=True)]
     for known, blocked, region, here in cases:
         h, w = known.shape[1:]
         targets = _neighbours(here, h, w)
@@ -383,8 +389,8 @@ def test_decide_names_the_first_largest_value_of_the_full_field(alpha, iteration
         got = _decide_all(known, blocked, region, here, targets, alpha, iterations)
         on = targets[..., 0] >= 0
         first = np.argmax(np.where(on, want, -1.0), axis=1)
-        assert np.array_equal(got[reach], first[reach])
-        assert (got[~reach] == -1).all()
+        assert np.array_equal(got[reach], first[reach]), f"seed {seed}"
+        assert (got[~reach] == -1).all(), f"seed {seed}"
 
 
 def test_decide_drops_a_twin_and_names_the_first_of_equal_values():
