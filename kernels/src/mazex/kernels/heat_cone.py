@@ -44,7 +44,10 @@ radius ``LOCAL_RADIUS`` around the targets, with lower and upper bounds of the f
 is monotone) and no S: on 30x30 mazes that settles about 75-90% of the calls, most after two or
 three sweeps, without the whole grid's masked map, cone and list. A ball that cannot hold an
 unknown cell (the nearest lies farther from the agent than the radius plus one) cannot settle
-anything, as its lower bounds stay 0, and is skipped. Otherwise it stops as soon as a
+anything, as its lower bounds stay 0, and is skipped. A ball's sweep updates only the cells
+whose values can still reach a check before the ball's last sweep (within ``1 + last - t`` of
+the targets at sweep ``t``), so each check reads what whole sweeps would give it, bit for
+bit. Where the balls leave it open, it stops as soon as a
 bound on the remaining change of the values settles the answer: the sup-norm contraction bound,
 or, once the leader is ahead at all, the Green bound. That one weighs each cell's change by a
 bound of how much of it can still reach the targets, a weight per distance level that falls by
@@ -499,6 +502,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                                             n_b += 1
                                             n_src += ti.cast(v == -1, ti.i32)
                     head = 0
+                    top = 0  # the ball's farthest level
                     while head < n_b:
                         q = sb + head
                         x = cell[q]
@@ -506,6 +510,8 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                         r0 = nb0[q]
                         d1 = dist[mb + x] + 1
                         head += 1
+                        sd[sb + d1 - 1] = head  # (the slots at distance <= d1 - 1, so far)
+                        top = d1 - 1
                         if d1 <= radius:
                             cnt = 0
                             n0 = zero
@@ -559,17 +565,27 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                     ua[zero] = 0.0
                     ub[zero] = 0.0
                     uw[zero] = 0.0
+                    # Sweep t need update only the cells within 1 + last - t of the targets
+                    # (last: the stage's last sweep): a check reads cells within 1 of them,
+                    # and a value reaches one level nearer a sweep (w too: its in-place sweep
+                    # goes outwards in slot order, which is by distance). The cells farther
+                    # out keep stale values that no check reads, so every check is the same
+                    # as with whole sweeps, bit for bit. sd[sb + d]: the slots within d.
+                    last = ti.min(big_t - 1, sweeps)
                     for t in range(1, ti.min(big_t, sweeps + 1)):
                         if done != 0 or n_src == 0:
                             break
+                        n_up = n_b
+                        if 1 + last - t < top:
+                            n_up = sd[sb + 1 + last - t]
                         # l_t (Jacobi, ping-pong) and w_t (in place)
                         # (one loop: the two are independent; w goes in place, in slot order)
                         if t % 2 == 1:
-                            for q in range(n_b):
+                            for q in range(n_up):
                                 ub[sb + q] = _local_f(ua, sb + q)
                                 uw[sb + q] = _local_f(uw, sb + q)
                         else:
-                            for q in range(n_b):
+                            for q in range(n_up):
                                 ua[sb + q] = _local_f(ub, sb + q)
                                 uw[sb + q] = _local_f(uw, sb + q)
                         # the targets' bounds: the largest lower bound (the first of equal ones), and
