@@ -502,7 +502,7 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                                             n_b += 1
                                             n_src += ti.cast(v == -1, ti.i32)
                     head = 0
-                    top = 0  # the ball's farthest level
+                    top = 0  # the ball's outermost level
                     while head < n_b:
                         q = sb + head
                         x = cell[q]
