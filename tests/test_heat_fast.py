@@ -412,3 +412,22 @@ def test_decide_drops_a_twin_and_names_the_first_of_equal_values():
         twins = [j for j in range(4) if want[0, j] == want[0].max()]
         assert reach[0] and len(twins) == 2 and twins[0] == first and want[0].max() > 0
         assert _decide_all(k, none, ~none, here, targets, 10.0, 100).tolist() == [first]
+
+
+def test_decide_far_stage_picks_the_side_nearer_the_unknown_cells():
+    # a corridor (row 2, columns 1-31) with the agent at column 16: unknown cells 14 steps to
+    # the right (column 30) and 15 to the left (column 1), both beyond the near balls, so the
+    # far ball decides (the values are some 12^-14 S): right (2) on the map, left (3) mirrored
+    known = np.full((1, 5, 33), WALL, dtype=np.int8)
+    known[0, 2, 1:32] = 0
+    known[0, 2, 30] = UNKNOWN
+    known[0, 2, 1] = UNKNOWN
+    known[0, 2, 16] = AGENT
+    none = np.zeros(known.shape, dtype=bool)
+    for flip, col, first in ((False, 16, 2), (True, 16, 3)):
+        k = known[:, :, ::-1].copy() if flip else known
+        here = np.array([[2, col]], dtype=np.int32)
+        targets = _neighbours(here, 5, 33)
+        want, reach = _reference(k, none, ~none, here, targets, 10.0, 100, np.ones(1, dtype=bool))
+        assert reach[0] and int(np.argmax(want[0])) == first and want[0, first] > 0
+        assert _decide_all(k, none, ~none, here, targets, 10.0, 100).tolist() == [first]

@@ -44,7 +44,11 @@ radius ``LOCAL_RADIUS`` around the targets, with lower and upper bounds of the f
 is monotone) and no S: on 30x30 mazes that settles about 75-90% of the calls, most after two or
 three sweeps, without the whole grid's masked map, cone and list. A ball that cannot hold an
 unknown cell (the nearest lies farther from the agent than the radius plus one) cannot settle
-anything, as its lower bounds stay 0, and is skipped. A ball's sweep updates only the cells
+anything, as its lower bounds stay 0, and is skipped. Where the nearest unknown cell lies beyond
+the second ball, a third, far ball reaches ``FAR_EXTRA`` levels past it (radius at most
+``FAR_MAX``); its values are far below the near balls' absolute rounding margin, so its test
+counts rounding relatively, and it settles about 97% of those calls on 30x30 mazes, which
+otherwise take the whole computation below. A ball's sweep updates only the cells
 whose values can still reach a check before the ball's last sweep (within ``1 + last - t`` of
 the targets at sweep ``t``), so each check reads what whole sweeps would give it, bit for
 bit. Where the balls leave it open, it stops as soon as a
@@ -98,6 +102,10 @@ _MIN_ENTRIES = 1 << 16
 #: the local decision's ball radius (path length from the targets) and its most sweeps
 LOCAL_RADIUS = 10
 LOCAL_SWEEPS = 12
+#: the far stage's ball reaches this many levels past the agent's nearest unknown cell, and is
+#: tried only up to this radius (see _local)
+FAR_EXTRA = 3
+FAR_MAX = 40
 #: the first stage's ball radius and sweeps (see _local)
 FIRST_RADIUS = 3
 
@@ -374,17 +382,18 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         # than 4 E (64 units here) holds the strictly largest value of the reference.
         hw = h * w
         done = 0
-        # visit stamps: this call's four (the full computation's cone at st - 3, which _full
-        # reads back from the counter, the reach search's, each stage's ball). The part's
+        # visit stamps: this call's five (the far stage's ball at st - 4, the full
+        # computation's cone at st - 3, which _full reads back from the counter, the reach
+        # search's, the first two stages' balls). The part's
         # counter sits at its last grid entry, which no grid's cells reach (a part serves grids
         # of every size, so a counter at a grid-dependent entry could land on another grid's
         # cell stamps); stamps rise until the counter is reset with the whole part
         ci = mb + ti.static(part_entries - 1)
-        st = seen[ci] + 4
+        st = seen[ci] + 5
         if st >= 1 << 30:
             for x in range(ti.static(part_entries)):
                 seen[mb + x] = 0
-            st = 4
+            st = 5
         seen[ci] = st
         st_r = st - 2
         # reach: an unknown cell connected to the agent's cell through open cells (the
@@ -461,11 +470,27 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
             # targets only reaches unknown cells within radius + 1 of the agent's cell: when
             # the nearest is farther (src_d), the stage is skipped; otherwise its sweeps are,
             # when the ball it built holds no unknown cell.
-            for stage in range(2):
-                radius = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_RADIUS))
-                if done == 0 and (seeds_open == 0 or src_d <= radius + 1):
-                    sweeps = ti.select(stage == 0, ti.static(FIRST_RADIUS), ti.static(LOCAL_SWEEPS))
-                    st_b = st - 1 + stage  # the stage's ball stamp
+            # A third, far stage runs where the nearest unknown cell lies beyond the second's
+            # reach (src_d > LOCAL_RADIUS + 1): a ball FAR_EXTRA levels past it, one sweep more
+            # than its radius. Its values are some 12^-src_d of the first stages' (the field
+            # falls by about 1/12 a step in a corridor), far below their absolute margin, so
+            # its test is relative (below). It settles about 97% of these calls on 30x30
+            # mazes, which otherwise take the whole computation (the cone and list of every
+            # cell within T - 1, the Green weights, S).
+            for stage in range(3):
+                radius = ti.select(stage == 0, ti.static(FIRST_RADIUS),
+                                   ti.select(stage == 1, ti.static(LOCAL_RADIUS),
+                                             src_d + ti.static(FAR_EXTRA)))
+                run = 0
+                if done == 0:
+                    if stage < 2:
+                        run = ti.cast(seeds_open == 0 or src_d <= radius + 1, ti.i32)
+                    elif src_d > ti.static(LOCAL_RADIUS) + 1 and radius <= ti.static(FAR_MAX):
+                        run = ti.cast(radius + 1 <= big_t - 1, ti.i32)
+                if run != 0:
+                    sweeps = ti.select(stage == 0, ti.static(FIRST_RADIUS),
+                                       ti.select(stage == 1, ti.static(LOCAL_SWEEPS), radius + 1))
+                    st_b = ti.select(stage == 2, st - 4, st - 1 + stage)  # the stage's ball stamp
                     # the ball: open cells within radius of the targets (open targets at 0, the
                     # open neighbours of closed ones at 1), at most hw - 2 of them; slot = queue
                     # position. The boundary slot (0 below, U above) is the last of the grid's
@@ -603,11 +628,29 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                                 if lo > lo_best:
                                     lo_best = lo
                                     b = k
+                        # The far stage's test is relative, as the Green bound's: a float
+                        # value formed through a chain of s updates lies within a relative
+                        # (1 +- g)^s of its exact counterpart (g = 6 units of 2**-53; every
+                        # term is >= 0, and F(c u) <= c F(u) for c >= 1). That is s = t + 1
+                        # for l (Jacobi) at the targets' rows, at most (t + 1) (n_b + 1) for w
+                        # (in place: a sweep's chain can run through every slot), and T for the
+                        # reference's u_T. So the leader's u_T is at least low, and another's at
+                        # most its raised upper bound. The first stages keep the absolute margin.
+                        g6 = 6.0 * 1.1102230246251565e-16
+                        g_now = ti.cast(t + 1, ti.f64) * g6
+                        g_w = g_now * ti.cast(n_b + 1, ti.f64)
+                        g_end = ti.cast(big_t, ti.f64) * g6
+                        low = lo_best * (1.0 - g_now) * (1.0 - g_end) * (1.0 - 1e-9)
                         apart = 1
                         for k in range(n_targets):
                             r, c, on = _target_rc(targets, tb, k, h, w)
                             if k != b and on:
-                                if not (lo_best - _local_f(uw, sb + hw + k) > margin):
+                                up = _local_f(uw, sb + hw + k)
+                                if stage == 2:
+                                    if not (low > up * (1.0 + 2.0 * g_w) * (1.0 + 2.0 * g_end)
+                                            * (1.0 + 1e-9)):
+                                        apart = 0
+                                elif not (lo_best - up > margin):
                                     apart = 0
                         if apart != 0:
                             done = 1
