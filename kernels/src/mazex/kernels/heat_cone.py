@@ -365,6 +365,24 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
         dv[j] = ti.cast(cnt, ti.f64) + alpha
 
     @ti.func
+    def _g_chain(s):
+        # the relative rounding a float value can collect over a chain of s updates, to first
+        # order: s g, g = 6 units of 2**-53 (each update four additions of non-negative terms
+        # and a division)
+        return ti.cast(s, ti.f64) * (6.0 * 1.1102230246251565e-16)
+
+    @ti.func
+    def _least_at_end(v, s, big_t):
+        # the least the reference's u_T can be where v, a float formed through a chain of s
+        # updates, bounds its exact value from below (the reference's own rounding: T sweeps)
+        return v * (1.0 - _g_chain(s)) * (1.0 - _g_chain(big_t)) * (1.0 - 1e-9)
+
+    @ti.func
+    def _most_at_end(x, big_t):
+        # the most the reference's u_T can be where x bounds its exact value from above
+        return x * (1.0 + 2.0 * _g_chain(big_t)) * (1.0 + 1e-9)
+
+    @ti.func
     def _local(mb, sb, known: ti.template(), kb, blocked: ti.template(), bb, thr,
                region: ti.template(), rb, hr, hc, targets: ti.template(), tb, n_targets,
                vals: ti.template(), vb, alpha, big_t, h, w):
@@ -636,19 +654,18 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                         # (in place: a sweep's chain can run through every slot), and T for the
                         # reference's u_T. So the leader's u_T is at least low, and another's at
                         # most its raised upper bound. The first stages keep the absolute margin.
-                        g6 = 6.0 * 1.1102230246251565e-16
-                        g_now = ti.cast(t + 1, ti.f64) * g6
-                        g_w = g_now * ti.cast(n_b + 1, ti.f64)
-                        g_end = ti.cast(big_t, ti.f64) * g6
-                        low = lo_best * (1.0 - g_now) * (1.0 - g_end) * (1.0 - 1e-9)
+                        low = 0.0
+                        g_w = 0.0
+                        if stage == 2:
+                            low = _least_at_end(lo_best, t + 1, big_t)
+                            g_w = _g_chain(t + 1) * ti.cast(n_b + 1, ti.f64)
                         apart = 1
                         for k in range(n_targets):
                             r, c, on = _target_rc(targets, tb, k, h, w)
                             if k != b and on:
                                 up = _local_f(uw, sb + hw + k)
                                 if stage == 2:
-                                    if not (low > up * (1.0 + 2.0 * g_w) * (1.0 + 2.0 * g_end)
-                                            * (1.0 + 1e-9)):
+                                    if not (low > _most_at_end(up * (1.0 + 2.0 * g_w), big_t)):
                                         apart = 0
                                 elif not (lo_best - up > margin):
                                     apart = 0
@@ -1198,14 +1215,11 @@ def heat_funcs(cap_g: int, cap_s: int, part_entries: int = 0):
                             # rounding of sweeps t + 1 .. T; another's at most its value now plus
                             # its exact rise, plus the same rounding
                             rise = _green_rise(sb, m, max_d, t)
-                            g6 = 6.0 * 1.1102230246251565e-16
-                            g_now = ti.cast(t + 1, ti.f64) * g6
-                            g_end = ti.cast(big_t, ti.f64) * g6
-                            low = vb_best * (1.0 - g_now) * (1.0 - g_end) * (1.0 - 1e-9)
+                            low = _least_at_end(vb_best, t + 1, big_t)
                             for k in range(n_targets):
                                 if k != b and _target(targets, tb + 2 * k, h, w, wp) >= 0:
-                                    high = ((vals[vb + k] * (1.0 + 2.0 * g_now) + rise)
-                                            * (1.0 + 2.0 * g_end) * (1.0 + 1e-9))
+                                    high = _most_at_end(vals[vb + k] * (1.0 + 2.0 * _g_chain(t + 1))
+                                                        + rise, big_t)
                                     if not (low > high):
                                         apart = 0
                         else:
