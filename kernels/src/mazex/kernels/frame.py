@@ -1509,6 +1509,27 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                 c.p32[db + c.queue[qb + t]] = -1
 
         @ti.func
+        def next_mark_on_path(c: ti.template(), n, i, start, length):
+            # the first index t >= start (below length) at which agent i's kept path holds a
+            # cell its map marks now, else length: found among the map's marks (mark_list: a
+            # few cells) through path_pos, not by walking the path's cells ahead (thousands on
+            # large maps)
+            hw = c.hw
+            ua = agent_words(c, n, i)
+            cells = k.seg(c, "frame.path_cells", n) + i * hw
+            pos = k.seg(c, "frame.path_pos", n) + i * hw
+            at, m = mark_list(c, n, i)
+            first = length
+            for u in range(m):
+                x = c.p32[at + u]
+                if c.twos[ua + (x >> 6)] & k.bit(x) != 0:
+                    d = c.p32[pos + x]
+                    if start <= d < first:
+                        if c.p32[cells + d] == x:
+                            first = d
+            return first
+
+        @ti.func
         def bridged_length(c: ti.template(), n, i, walked, blocked, length, field_ok):
             # the length of a way to the goal along agent i's kept path from its walked-th cell
             # on, each run of its cells that block now (its blocked-th cell the first, or
@@ -1527,6 +1548,10 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     field_open = 0
                 if state == 0:
                     t += 1
+                    if field_ok != 0:
+                        # every cell ahead is open in the field: the next that blocks holds
+                        # a mark
+                        t = next_mark_on_path(c, n, i, t, length)
                 else:
                     z = t + 1  # the run's end: the next open cell (Taichi's "and" does not
                     scanning = 1  # short-circuit, so the bound is tested apart)
@@ -1640,11 +1665,15 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     blocked = length  # the first cell ahead that blocks now (length: none)
                     t = walked
                     field_ok = c.p32[k.seg(c, "frame.path_field_ok", n) + i]
-                    while t < blocked:
-                        if path_state(c, fb, ua, c.p32[cells + t], field_ok) != 0:
-                            blocked = t
-                        else:
-                            t += 1
+                    if field_ok != 0:
+                        # every cell ahead is open in the field: what blocks is a mark
+                        blocked = next_mark_on_path(c, n, i, walked, length)
+                    else:
+                        while t < blocked:
+                            if path_state(c, fb, ua, c.p32[cells + t], field_ok) != 0:
+                                blocked = t
+                            else:
+                                t += 1
                     ok = ti.select(blocked == length, 1, 0)
                     if ok != 0:
                         c.p32[k.seg(c, "frame.path_field_ok", n) + i] = 1
