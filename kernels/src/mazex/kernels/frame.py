@@ -638,7 +638,16 @@ def _core() -> SimpleNamespace:
         ka = (n * c.n_agents + i) * hw
         db = n * hw
         done = 1
-        if ti.static(with_bitsets(c)):
+        if ti.static(with_bitsets(c) and hasattr(c, "seg_at")):
+            # a word at a time on the region's bitset (region_bits_run, set_region)
+            nw = (hw + 63) >> 6
+            ua = (n * c.n_agents + i) * nw
+            rb = k.seg(c, "frame.region_bits", n) + i * nw
+            for q in range(nw):
+                if c.unk[ua + q] & c.tbits[n * nw + q] & c.pu64[rb + q] != 0:
+                    done = 0
+                    break
+        elif ti.static(with_bitsets(c)):
             nw = (hw + 63) >> 6
             ua = (n * c.n_agents + i) * nw
             for q in range(nw):
