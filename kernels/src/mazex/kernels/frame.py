@@ -197,16 +197,24 @@ class _FrameScratch:
                 "taken_cells": (np.int32, 2 * agents + 2, 0), "taken_count": (np.int32, 1, -1)}
 
 
+#: field_pending_cap's terms: FIELD_PENDING_MIN entries, and one per FIELD_PENDING_CELLS cells
+FIELD_PENDING_MIN = 64
+FIELD_PENDING_CELLS = 16
+#: own_mark_cap's terms: OWN_MARKS_PER_AGENT entries an agent, and OWN_MARKS_SPARE more
+OWN_MARKS_PER_AGENT = 2
+OWN_MARKS_SPARE = 8
+
+
 def field_pending_cap(cells: int) -> int:
     """The entries of one agent's ``field_pending`` list (more come to block before a repair:
     the field is built again instead)."""
-    return 64 + cells // 16
+    return FIELD_PENDING_MIN + cells // FIELD_PENDING_CELLS
 
 
 def own_mark_cap(agents: int) -> int:
     """The entries of one map's ``own_marks`` list: between two forgettings a map marks at
     most one cell per agent, and a cell twice only when a sensed cell overwrote its mark."""
-    return 2 * agents + 8
+    return OWN_MARKS_PER_AGENT * agents + OWN_MARKS_SPARE
 
 
 def _with_frame(forms: dict) -> dict:
@@ -341,8 +349,9 @@ def _core() -> SimpleNamespace:
 
     @ti.func
     def own_mark_room(c: ti.template()):
-        # the entries of one map's own_marks list (own_mark_cap: the segment holds A of them)
-        return k.seg_len(c, "frame.own_marks") // c.n_agents
+        # the entries of one map's own_marks list (own_mark_cap, from the agent count: no
+        # division by it where every mark is set)
+        return ti.static(OWN_MARKS_PER_AGENT) * c.n_agents + ti.static(OWN_MARKS_SPARE)
 
     @ti.func
     def own_mark(c: ti.template(), n, a, x):
@@ -360,9 +369,9 @@ def _core() -> SimpleNamespace:
 
     @ti.func
     def field_pending_room(c: ti.template()):
-        # the entries of one agent's field_pending list (field_pending_cap: the segment holds A
-        # of them)
-        return k.seg_len(c, "frame.field_pending") // c.n_agents
+        # the entries of one agent's field_pending list (field_pending_cap, from the grid's
+        # cells: no division by the agent count)
+        return ti.static(FIELD_PENDING_MIN) + c.hw // ti.static(FIELD_PENDING_CELLS)
 
     @ti.func
     def on_path_ahead(c: ti.template(), n, a, x):
