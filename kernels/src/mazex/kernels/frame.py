@@ -162,8 +162,9 @@ class _FrameScratch:
     step a search to depth ``DETOUR_LEVEL`` proves to be the search's (``detour_step``).
     ``path_field_ok``: 1 once a walk along the kept path found every cell ahead open in the
     field; anything that sets a field cell to -1 (``unfield``, a repair) clears it, and until
-    then the walks test the mark bitset alone (the field, a megabyte an agent at 512 x 512, is
-    what such a walk waited on).
+    then what can block a cell ahead is an agent mark, found among the map's marks through
+    ``path_pos`` (``next_mark_on_path``), not by a walk (the field, a megabyte an agent at
+    512 x 512, is what such a walk waited on, and a path thousands of cells long what it cost).
     ``search_counts``: ``SEARCH_COUNTS`` (since the scratch was made;
     :meth:`WholeRun.search_counts`)."""
 
