@@ -295,12 +295,15 @@ class Scratch:
                                     f"{', '.join(sizes)}")
                 parts.append((dname, sizes[dname], int(per_run), fill))
                 sizes[dname] += batch * int(per_run)
+        # the pools start as zeros the system clears page by page when they are first written,
+        # so a segment that starts at 0 is not written here: the parts of large per-agent
+        # segments a run never reaches (most of path_cells and path_pos) cost no memory
         self.pools = {name: np.zeros(max(sizes[name], 1), dtype=dt) for name, dt in _POOLS}
         self.layout = np.zeros(max(2 * len(parts), 2), dtype=np.int64)
         for i, (dname, start, per_run, fill) in enumerate(parts):
             self.layout[2 * i] = start
             self.layout[2 * i + 1] = per_run
-            if fill is not None:
+            if fill is not None and fill != 0:
                 self.pools[dname][start:start + batch * per_run] = fill
 
     def args(self) -> tuple:
