@@ -641,7 +641,8 @@ def _core() -> SimpleNamespace:
     # ---------------------------------------------------------------- regions
     def with_bitsets(c) -> bool:
         # whether a kernel keeps the maps' and the target area's bitsets (the whole-run goal
-        # kernel does; the frame-only reassignment kernel and the move-mode run do not have all)
+        # kernel does, and the regions' bitsets too: region_bits_run, set_region; the frame-only
+        # reassignment kernel and the move-mode run do not have all)
         return hasattr(c, "unk") and hasattr(c, "tbits") and hasattr(c, "cunk")
 
     @ti.func
@@ -651,27 +652,14 @@ def _core() -> SimpleNamespace:
         ka = (n * c.n_agents + i) * hw
         db = n * hw
         done = 1
-        if ti.static(with_bitsets(c) and hasattr(c, "seg_at")):
-            # a word at a time on the region's bitset (region_bits_run, set_region)
+        if ti.static(with_bitsets(c)):
+            # a word at a time on the region's bitset
             nw = (hw + 63) >> 6
             ua = (n * c.n_agents + i) * nw
             rb = k.seg(c, "frame.region_bits", n) + i * nw
             for q in range(nw):
                 if c.unk[ua + q] & c.tbits[n * nw + q] & c.pu64[rb + q] != 0:
                     done = 0
-                    break
-        elif ti.static(with_bitsets(c)):
-            nw = (hw + 63) >> 6
-            ua = (n * c.n_agents + i) * nw
-            for q in range(nw):
-                open_cells = c.unk[ua + q] & c.tbits[n * nw + q]
-                while open_cells != 0:
-                    low, j = low_bit(open_cells)
-                    open_cells ^= low
-                    if c.region[ka + q * 64 + j] != 0:
-                        done = 0
-                        break
-                if done == 0:
                     break
         else:
             for x in range(hw):
@@ -1685,12 +1673,12 @@ def _build(forms: dict[str, KernelForm], serial: bool) -> SimpleNamespace:  # no
                     ua = agent_words(c, n, i)
                     fb = k.seg(c, "frame.goal_field", n) + i * hw
                     blocked = length  # the first cell ahead that blocks now (length: none)
-                    t = walked
                     field_ok = c.p32[k.seg(c, "frame.path_field_ok", n) + i]
                     if field_ok != 0:
                         # every cell ahead is open in the field: what blocks is a mark
                         blocked = next_mark_on_path(c, n, i, walked, length)
                     else:
+                        t = walked
                         while t < blocked:
                             if path_state(c, fb, ua, c.p32[cells + t], field_ok) != 0:
                                 blocked = t
